@@ -1,0 +1,5 @@
+add_subdirectory(common)
+add_subdirectory(vk)
+add_subdirectory(image)
+add_subdirectory(atmosphere)
+add_subdirectory(core)

@@ -1,0 +1,3 @@
+add_library(cumulus_atmosphere STATIC settings.cpp reference.cpp atmosphere.cpp)
+target_include_directories(cumulus_atmosphere PUBLIC ${CMAKE_SOURCE_DIR}/renderer)
+target_link_libraries(cumulus_atmosphere PUBLIC cumulus_vk cumulus_shader_headers PRIVATE cumulus_warnings)

@@ -1,0 +1,58 @@
+#pragma once
+// The renderer facade: owns the Vulkan context and every pass, turns a RenderRequest into a
+// linear HDR image. Not thread-safe: one thread (the render worker) owns a Renderer.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "atmosphere/atmosphere.hpp"
+#include "common/blob_cache.hpp"
+#include "core/request.hpp"
+#include "image/image.hpp"
+#include "vk/context.hpp"
+#include "vk/timer.hpp"
+
+namespace cumulus {
+
+struct RendererOptions {
+  vk::ContextOptions vulkan;
+  std::string cacheDir;  // empty: BlobCache::resolveDir()
+  bool useCache = true;  // false: compute tables in memory only
+  atmosphere::LutSizes lutSizes;
+};
+
+struct RenderOutput {
+  image::FloatImage image;             // linear radiance, W m^-2 sr^-1 nm^-1 per RGB channel
+  std::vector<vk::PassTime> passes;    // device time per pass
+  atmosphere::PrecomputeReport precompute;
+  double wall_ms = 0.0;
+};
+
+class Renderer {
+ public:
+  static Result<std::unique_ptr<Renderer>> create(const RendererOptions& options);
+
+  Result<RenderOutput> render(const RenderRequest& request);
+  // Fills the cache (and memory) with the precomputed tables of `settings`.
+  Result<atmosphere::PrecomputeReport> precompute(const atmosphere::AtmosphereSettings& settings);
+
+  vk::Context& context() { return *ctx_; }
+  atmosphere::Atmosphere& atmosphere() { return *atmosphere_; }
+  const BlobCache* cache() const { return cache_ ? &*cache_ : nullptr; }
+
+  // The per-frame parameters of the sky passes for a request.
+  static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request);
+
+ private:
+  Renderer() = default;
+  std::unique_ptr<vk::Context> ctx_;
+  std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
+  std::optional<BlobCache> cache_;
+  vk::Image target_;
+  vk::GpuTimer timer_;
+};
+
+// Header attributes written into every output file: renderer version and canonical request.
+image::Attributes outputAttributes(const RenderRequest& request);
+
+}  // namespace cumulus

@@ -1,0 +1,92 @@
+#pragma once
+// The render request: one JSON schema for the CLI and the HTTP service. Every field has a
+// default (so "{}" is the default scene); unknown fields, wrong types and out-of-range values
+// are errors naming the field and the rule. The schema is data (requestSchema()), from which the
+// parser, the canonical form and the JSON Schema published by the service are all derived.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+#include <nlohmann/json.hpp>
+
+#include "atmosphere/settings.hpp"
+
+namespace cumulus {
+
+struct CameraRequest {
+  glm::dvec3 position_m{0.0, 2.0, 0.0};  // world frame: Y up, north -Z, east +X
+  double heading_deg = 0.0;              // clockwise from north
+  double pitch_deg = 0.0;                // up from the horizon
+  double roll_deg = 0.0;                 // banks right
+  double vfov_deg = 60.0;                // vertical field of view
+};
+
+struct SunRequest {
+  double elevation_deg = 30.0;
+  double azimuth_deg = 30.0;  // clockwise from north
+};
+
+struct OutputRequest {
+  int width = 1280;
+  int height = 720;
+  std::string format = "both";     // "exr", "png" or "both"
+  std::string exr_pixel = "float";  // "float" or "half"
+  int png_bits = 8;                 // 8 or 16
+  double exposure_ev = 3.0;         // PNG only: linear values are scaled by 2^exposure_ev
+  std::string tone_curve = "filmic";  // "filmic" or "linear"
+  bool dither = true;
+};
+
+struct RenderRequest {
+  CameraRequest camera;
+  SunRequest sun;
+  atmosphere::AtmosphereSettings atmosphere;
+  OutputRequest output;
+};
+
+struct FieldError {
+  std::string field;  // dotted path, e.g. "camera.vfov_deg"
+  std::string rule;   // e.g. "must be a number in [1, 170]"
+};
+
+// Parses and validates a request; on failure `errors` lists every problem found.
+struct ParseOutcome {
+  RenderRequest request;
+  std::vector<FieldError> errors;
+  std::string syntaxError;  // set when the text is not JSON (with the byte position)
+  bool ok() const { return errors.empty() && syntaxError.empty(); }
+  std::string describe() const;  // all errors, one per line
+};
+ParseOutcome parseRequest(const std::string& text);
+ParseOutcome parseRequest(const nlohmann::json& body);
+
+// Every field with its value, keys in schema order: the same request always gives the same
+// text, whatever the order or spelling of defaults in the input.
+nlohmann::ordered_json canonicalJson(const RenderRequest& request);
+
+// ---- the schema
+enum class FieldKind { Number, Integer, Boolean, String, Vec3 };
+
+struct FieldSpec {
+  std::string name;
+  FieldKind kind;
+  std::string description;
+  double minimum = 0.0, maximum = 0.0;  // inclusive; Number, Integer, Vec3 (per component)
+  std::vector<std::string> choices;     // String: allowed values
+  std::function<nlohmann::ordered_json(const RenderRequest&)> get;
+  std::function<void(RenderRequest&, const nlohmann::json&)> set;  // value already validated
+};
+
+struct SectionSpec {
+  std::string name;
+  std::string description;
+  std::vector<FieldSpec> fields;
+};
+
+const std::vector<SectionSpec>& requestSchema();
+
+// JSON Schema (2020-12 dialect, as OpenAPI 3.1 uses) of the request body.
+nlohmann::ordered_json requestJsonSchema();
+
+}  // namespace cumulus

@@ -1,0 +1,183 @@
+#include "vk/pipeline.hpp"
+
+#include "embedded_shaders.h"
+
+namespace cumulus::vk {
+namespace {
+
+Result<UniqueShaderModule> loadModule(Context& ctx, std::string_view name) {
+  const auto words = shaders::find(name);
+  if (words.empty()) return makeError(ErrorKind::NotFound, "shader '" + std::string(name) + "' is not embedded");
+  VkShaderModuleCreateInfo ci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  ci.codeSize = words.size() * sizeof(uint32_t);
+  ci.pCode = words.data();
+  VkShaderModule m;
+  VK_TRY(vkCreateShaderModule(ctx.device(), &ci, nullptr, &m), "vkCreateShaderModule");
+  return UniqueShaderModule(ctx.device(), m);
+}
+
+}  // namespace
+
+Status Program::makeLayout(Context& ctx, std::span<const BindingDecl> bindings, uint32_t pushConstantBytes) {
+  bindings_.assign(bindings.begin(), bindings.end());
+  std::vector<VkDescriptorSetLayoutBinding> lb;
+  for (const auto& b : bindings) lb.push_back({b.binding, b.type, 1, stages_, nullptr});
+  VkDescriptorSetLayoutCreateInfo sci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+  sci.bindingCount = uint32_t(lb.size());
+  sci.pBindings = lb.data();
+  VkDescriptorSetLayout sl;
+  VK_TRY(vkCreateDescriptorSetLayout(ctx.device(), &sci, nullptr, &sl), "vkCreateDescriptorSetLayout");
+  setLayout_ = UniqueDescriptorSetLayout(ctx.device(), sl);
+  VkPushConstantRange range{stages_, 0, pushConstantBytes};
+  VkPipelineLayoutCreateInfo lci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+  lci.setLayoutCount = 1;
+  lci.pSetLayouts = &sl;
+  lci.pushConstantRangeCount = pushConstantBytes ? 1 : 0;
+  lci.pPushConstantRanges = &range;
+  VkPipelineLayout pl;
+  VK_TRY(vkCreatePipelineLayout(ctx.device(), &lci, nullptr, &pl), "vkCreatePipelineLayout");
+  layout_ = UniquePipelineLayout(ctx.device(), pl);
+  return {};
+}
+
+Result<Program> Program::compute(Context& ctx, std::string_view shader, std::span<const BindingDecl> bindings,
+                                 uint32_t pushConstantBytes) {
+  Program p;
+  p.bindPoint_ = VK_PIPELINE_BIND_POINT_COMPUTE;
+  p.stages_ = VK_SHADER_STAGE_COMPUTE_BIT;
+  CUMULUS_TRY(p.makeLayout(ctx, bindings, pushConstantBytes));
+  CUMULUS_ASSIGN(UniqueShaderModule module, loadModule(ctx, shader));
+  VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  ci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_COMPUTE_BIT,
+              module.get(), "main", nullptr};
+  ci.layout = p.layout_.get();
+  VkPipeline pipe;
+  VK_TRY(vkCreateComputePipelines(ctx.device(), VK_NULL_HANDLE, 1, &ci, nullptr, &pipe),
+         ("vkCreateComputePipelines(" + std::string(shader) + ")").c_str());
+  p.pipeline_ = UniquePipeline(ctx.device(), pipe);
+  return p;
+}
+
+Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, std::string_view fragmentShader,
+                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat) {
+  Program p;
+  p.bindPoint_ = VK_PIPELINE_BIND_POINT_GRAPHICS;
+  p.stages_ = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  CUMULUS_TRY(p.makeLayout(ctx, bindings, pushConstantBytes));
+  CUMULUS_ASSIGN(UniqueShaderModule vs, loadModule(ctx, vertexShader));
+  CUMULUS_ASSIGN(UniqueShaderModule fs, loadModule(ctx, fragmentShader));
+  VkPipelineShaderStageCreateInfo stages[2] = {
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, vs.get(), "main", nullptr},
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, fs.get(), "main", nullptr}};
+  VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+  VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+  ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+  VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+  vp.viewportCount = 1;
+  vp.scissorCount = 1;
+  VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+  rs.polygonMode = VK_POLYGON_MODE_FILL;
+  rs.cullMode = VK_CULL_MODE_NONE;
+  rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+  rs.lineWidth = 1.0f;
+  VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+  ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
+  VkPipelineColorBlendAttachmentState att{};
+  att.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+  VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+  cb.attachmentCount = 1;
+  cb.pAttachments = &att;
+  VkDynamicState dyn[] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+  VkPipelineDynamicStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
+  ds.dynamicStateCount = 2;
+  ds.pDynamicStates = dyn;
+  VkPipelineRenderingCreateInfo rci{VK_STRUCTURE_TYPE_PIPELINE_RENDERING_CREATE_INFO};
+  rci.colorAttachmentCount = 1;
+  rci.pColorAttachmentFormats = &colorFormat;
+  VkGraphicsPipelineCreateInfo gci{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+  gci.pNext = &rci;
+  gci.stageCount = 2;
+  gci.pStages = stages;
+  gci.pVertexInputState = &vi;
+  gci.pInputAssemblyState = &ia;
+  gci.pViewportState = &vp;
+  gci.pRasterizationState = &rs;
+  gci.pMultisampleState = &ms;
+  gci.pColorBlendState = &cb;
+  gci.pDynamicState = &ds;
+  gci.layout = p.layout_.get();
+  VkPipeline pipe;
+  VK_TRY(vkCreateGraphicsPipelines(ctx.device(), VK_NULL_HANDLE, 1, &gci, nullptr, &pipe),
+         ("vkCreateGraphicsPipelines(" + std::string(fragmentShader) + ")").c_str());
+  p.pipeline_ = UniquePipeline(ctx.device(), pipe);
+  return p;
+}
+
+Result<DescriptorArena> DescriptorArena::create(Context& ctx, uint32_t maxSets) {
+  DescriptorArena a;
+  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, maxSets * 8},
+                                  {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, maxSets * 4},
+                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, maxSets * 8},
+                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, maxSets * 8}};
+  VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  ci.maxSets = maxSets;
+  ci.poolSizeCount = uint32_t(std::size(sizes));
+  ci.pPoolSizes = sizes;
+  VkDescriptorPool pool;
+  VK_TRY(vkCreateDescriptorPool(ctx.device(), &ci, nullptr, &pool), "vkCreateDescriptorPool");
+  a.pool_ = UniqueDescriptorPool(ctx.device(), pool);
+  return a;
+}
+
+Result<VkDescriptorSet> DescriptorArena::set(Context& ctx, const Program& program, std::span<const Bind> binds) {
+  VkDescriptorSetLayout sl = program.setLayout();
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = pool_.get();
+  ai.descriptorSetCount = 1;
+  ai.pSetLayouts = &sl;
+  VkDescriptorSet set;
+  VK_TRY(vkAllocateDescriptorSets(ctx.device(), &ai, &set), "vkAllocateDescriptorSets");
+  const auto& decls = program.bindings();
+  if (binds.size() != decls.size())
+    return makeError(ErrorKind::Internal, "descriptor set given " + std::to_string(binds.size()) + " bindings, layout has " +
+                                              std::to_string(decls.size()));
+  std::vector<VkWriteDescriptorSet> writes;
+  std::vector<VkDescriptorImageInfo> images(binds.size());
+  std::vector<VkDescriptorBufferInfo> buffers(binds.size());
+  for (size_t i = 0; i < binds.size(); ++i) {
+    const Bind& b = binds[i];
+    const BindingDecl* decl = nullptr;
+    for (const auto& d : decls)
+      if (d.binding == b.binding) decl = &d;
+    if (!decl) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " is not in the layout");
+    VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w.dstSet = set;
+    w.dstBinding = b.binding;
+    w.descriptorCount = 1;
+    w.descriptorType = decl->type;
+    if (decl->type == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE) {
+      if (!b.image) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs an image");
+      images[i] = {VK_NULL_HANDLE, b.image->view(), VK_IMAGE_LAYOUT_GENERAL};
+      w.pImageInfo = &images[i];
+    } else {
+      if (!b.buffer) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs a buffer");
+      buffers[i] = {b.buffer->get(), 0, VK_WHOLE_SIZE};
+      w.pBufferInfo = &buffers[i];
+    }
+    writes.push_back(w);
+  }
+  vkUpdateDescriptorSets(ctx.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
+  return set;
+}
+
+void dispatch(VkCommandBuffer cmd, const Program& program, VkDescriptorSet set, const void* push, uint32_t pushBytes,
+              Extent3 threads, Extent3 localSize) {
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, program.pipeline());
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, program.layout(), 0, 1, &set, 0, nullptr);
+  if (push && pushBytes) vkCmdPushConstants(cmd, program.layout(), program.stages(), 0, pushBytes, push);
+  auto groups = [](uint32_t n, uint32_t l) { return (n + l - 1) / l; };
+  vkCmdDispatch(cmd, groups(threads.width, localSize.width), groups(threads.height, localSize.height),
+                groups(threads.depth, localSize.depth));
+}
+
+}  // namespace cumulus::vk

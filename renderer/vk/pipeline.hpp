@@ -1,0 +1,80 @@
+#pragma once
+// Compute and graphics pipelines built from embedded SPIR-V, with descriptor set layouts made
+// from the binding numbers declared in shaders/shared/ (one set per pipeline, set = 0).
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "vk/context.hpp"
+#include "vk/resources.hpp"
+
+namespace cumulus::vk {
+
+struct BindingDecl {
+  uint32_t binding;
+  VkDescriptorType type;
+};
+
+class Program {
+ public:
+  // A compute pipeline from shaders/<shader> (for example "atmosphere/transmittance.comp").
+  static Result<Program> compute(Context& ctx, std::string_view shader, std::span<const BindingDecl> bindings,
+                                 uint32_t pushConstantBytes);
+  // A graphics pipeline drawing non-indexed triangles with no vertex input (vertex pulling),
+  // one colour attachment of `colorFormat`, no depth, no blending; rendered with dynamic rendering.
+  static Result<Program> graphics(Context& ctx, std::string_view vertexShader, std::string_view fragmentShader,
+                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat);
+
+  Program() = default;
+  Program(Program&&) noexcept = default;
+  Program& operator=(Program&&) noexcept = default;
+
+  VkPipeline pipeline() const { return pipeline_.get(); }
+  VkPipelineLayout layout() const { return layout_.get(); }
+  VkDescriptorSetLayout setLayout() const { return setLayout_.get(); }
+  VkPipelineBindPoint bindPoint() const { return bindPoint_; }
+  const std::vector<BindingDecl>& bindings() const { return bindings_; }
+  VkShaderStageFlags stages() const { return stages_; }
+
+ private:
+  Status makeLayout(Context& ctx, std::span<const BindingDecl> bindings, uint32_t pushConstantBytes);
+
+  UniqueDescriptorSetLayout setLayout_;
+  UniquePipelineLayout layout_;
+  UniquePipeline pipeline_;
+  VkPipelineBindPoint bindPoint_ = VK_PIPELINE_BIND_POINT_COMPUTE;
+  VkShaderStageFlags stages_ = 0;
+  std::vector<BindingDecl> bindings_;
+};
+
+// What to bind at one binding slot.
+struct Bind {
+  uint32_t binding;
+  const Image* image = nullptr;    // storage image (GENERAL layout)
+  const Buffer* buffer = nullptr;  // uniform or storage buffer (whole range)
+  static Bind storageImage(uint32_t b, const Image& i) { return {b, &i, nullptr}; }
+  static Bind buffer_(uint32_t b, const Buffer& buf) { return {b, nullptr, &buf}; }
+};
+
+// Descriptor sets for one frame or one precompute; all freed together when it is destroyed.
+class DescriptorArena {
+ public:
+  static Result<DescriptorArena> create(Context& ctx, uint32_t maxSets = 64);
+  DescriptorArena() = default;
+  DescriptorArena(DescriptorArena&&) noexcept = default;
+  DescriptorArena& operator=(DescriptorArena&&) noexcept = default;
+
+  // Allocates a set for `program` and writes `binds`; every binding the program declares must be given.
+  Result<VkDescriptorSet> set(Context& ctx, const Program& program, std::span<const Bind> binds);
+
+ private:
+  UniqueDescriptorPool pool_;
+};
+
+// Binds `program` and its set, pushes `push` (if any) and dispatches enough groups to cover
+// `threads` with the given local size.
+void dispatch(VkCommandBuffer cmd, const Program& program, VkDescriptorSet set, const void* push, uint32_t pushBytes,
+              Extent3 threads, Extent3 localSize);
+
+}  // namespace cumulus::vk

@@ -1,0 +1,342 @@
+#include "commands.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <optional>
+
+#include "atmosphere/reference.hpp"
+#include "common/files.hpp"
+#include "common/log.hpp"
+#include "core/renderer.hpp"
+#include "core/version.hpp"
+#include "image/exr.hpp"
+#include "image/png.hpp"
+
+namespace cumulus::cli {
+namespace {
+
+const char* kUsage = R"(usage: cumulus <command> [options]
+
+commands:
+  info                         list Vulkan devices, the chosen one and why others were rejected
+  render [SCENE.json|-]        render a scene (no file: the default scene) to EXR and/or PNG
+      -o, --output BASE        output path without extension (default: cumulus-render)
+      --format exr|png|both    override output.format
+      --timings                print each pass's device time
+      --repeat N               render N times and print median timings (implies --timings)
+  precompute [SCENE.json]      fill the LUT cache for the scene's atmosphere (default: Earth)
+  lut dump NAME -o FILE.exr    write a LUT as an EXR (NAME: transmittance, multiscatter,
+                               irradiance, skyview, aerial-inscatter, aerial-transmittance);
+                               per-frame tables use the default scene or --scene FILE
+  version                      print the renderer version
+
+common options:
+  --device SELECTOR            device index or name substring (also $CUMULUS_DEVICE)
+  --cache-dir DIR              LUT cache directory (also $CUMULUS_CACHE_DIR; default
+                               $XDG_CACHE_HOME/cumulus or ~/.cache/cumulus)
+  --no-cache                   neither read nor write the LUT cache
+  --validation                 enable the Khronos validation layer (also $CUMULUS_VALIDATION=1)
+  --quiet                      only errors on stderr
+)";
+
+struct Options {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> values;  // --key value
+  std::vector<std::string> flags;             // --flag
+  bool has(const std::string& f) const { return std::find(flags.begin(), flags.end(), f) != flags.end(); }
+  std::optional<std::string> get(const std::string& k) const {
+    auto it = values.find(k);
+    if (it == values.end()) return std::nullopt;
+    return it->second;
+  }
+};
+
+const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene"};
+const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help"};
+
+Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
+  Options o;
+  for (size_t i = first; i < args.size(); ++i) {
+    std::string a = args[i];
+    if (a == "-o") a = "--output";
+    if (a == "-h") a = "--help";
+    if (a.size() > 2 && a.rfind("--", 0) == 0) {
+      if (auto eq = a.find('='); eq != std::string::npos) {
+        o.values[a.substr(0, eq)] = a.substr(eq + 1);
+        if (std::find(kValueOptions.begin(), kValueOptions.end(), a.substr(0, eq)) == kValueOptions.end())
+          return makeError(ErrorKind::InvalidArgument, "unknown option " + a.substr(0, eq));
+        continue;
+      }
+      if (std::find(kValueOptions.begin(), kValueOptions.end(), a) != kValueOptions.end()) {
+        if (i + 1 >= args.size()) return makeError(ErrorKind::InvalidArgument, a + " needs a value");
+        o.values[a] = args[++i];
+      } else if (std::find(kFlagOptions.begin(), kFlagOptions.end(), a) != kFlagOptions.end()) {
+        o.flags.push_back(a);
+      } else {
+        return makeError(ErrorKind::InvalidArgument, "unknown option " + a);
+      }
+    } else {
+      o.positional.push_back(a);
+    }
+  }
+  return o;
+}
+
+int fail(const Error& e) {
+  std::fprintf(stderr, "cumulus: error: %s\n", e.message.c_str());
+  return e.kind == ErrorKind::InvalidArgument ? kExitUsage : kExitFailure;
+}
+
+int usageError(const std::string& message) {
+  std::fprintf(stderr, "cumulus: %s\n\n%s", message.c_str(), kUsage);
+  return kExitUsage;
+}
+
+Result<RenderRequest> loadRequest(const std::optional<std::string>& path) {
+  std::string text = "{}";
+  std::string source = "the default scene";
+  if (path && *path == "-") {
+    text.assign(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
+    source = "standard input";
+  } else if (path) {
+    CUMULUS_ASSIGN(text, readFileText(*path));
+    source = *path;
+  }
+  ParseOutcome parsed = parseRequest(text);
+  if (!parsed.ok()) return makeError(ErrorKind::InvalidArgument, "invalid scene in " + source + ":\n  " +
+                                                                     [&] {
+                                                                       std::string d = parsed.describe();
+                                                                       for (size_t p = 0; (p = d.find('\n', p)) != std::string::npos; p += 3)
+                                                                         d.replace(p, 1, "\n  ");
+                                                                       return d;
+                                                                     }());
+  return parsed.request;
+}
+
+RendererOptions rendererOptions(const Options& o) {
+  RendererOptions r;
+  r.vulkan.validation = o.has("--validation");
+  r.vulkan.synchronizationValidation = r.vulkan.validation;
+  if (auto d = o.get("--device")) r.vulkan.deviceSelector = *d;
+  if (auto c = o.get("--cache-dir")) r.cacheDir = *c;
+  r.useCache = !o.has("--no-cache");
+  return r;
+}
+
+void printPasses(const std::vector<vk::PassTime>& passes) {
+  double total = 0;
+  for (const auto& p : passes) {
+    std::printf("  %-28s %9.3f ms\n", p.name.c_str(), p.ms);
+    total += p.ms;
+  }
+  std::printf("  %-28s %9.3f ms\n", "total (device)", total);
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int cmdInfo(const Options& o) {
+  RendererOptions ro = rendererOptions(o);
+  auto ctx = vk::Context::create(ro.vulkan);
+  if (!ctx) return fail(ctx.error());
+  std::printf("cumulus %s\n\nVulkan devices:\n", kVersion);
+  for (const auto& r : (*ctx)->deviceReports()) {
+    std::printf("  [%u] %s (%s, Vulkan %s, %s)%s\n", r.index, r.name.c_str(), r.type.c_str(), r.apiVersion.c_str(),
+                r.driver.c_str(), r.chosen ? "  <- chosen" : "");
+    for (const auto& why : r.rejections) std::printf("        not used: %s\n", why.c_str());
+    for (const auto& e : r.optionalExtensions) std::printf("        optional: %s\n", e.c_str());
+  }
+  const auto& props = (*ctx)->properties();
+  std::printf("\nchosen device limits:\n  timestamp period      %.3f ns\n  max image 2D / 3D     %u / %u\n"
+              "  max compute groups    %u x %u x %u\n  validation layer      %s\n",
+              double(props.limits.timestampPeriod), props.limits.maxImageDimension2D, props.limits.maxImageDimension3D,
+              props.limits.maxComputeWorkGroupCount[0], props.limits.maxComputeWorkGroupCount[1],
+              props.limits.maxComputeWorkGroupCount[2], (*ctx)->validationEnabled() ? "on" : "off");
+  std::printf("\nrequirements checked on every device:\n");
+  for (const auto& r : vk::deviceRequirements()) std::printf("  %-45s %s\n", r.what, r.why);
+  return kExitOk;
+}
+
+int cmdRender(const Options& o) {
+  if (o.positional.size() > 1) return usageError("render takes at most one scene file");
+  auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
+  if (!request) return fail(request.error());
+  if (auto f = o.get("--format")) {
+    if (*f != "exr" && *f != "png" && *f != "both") return usageError("--format must be exr, png or both");
+    request->output.format = *f;
+  }
+  int repeat = 1;
+  if (auto r = o.get("--repeat")) {
+    try {
+      repeat = std::stoi(*r);
+    } catch (...) {
+      repeat = 0;
+    }
+    if (repeat < 1 || repeat > 1000) return usageError("--repeat must be an integer in [1, 1000]");
+  }
+  const bool timings = o.has("--timings") || repeat > 1;
+  const std::string base = o.get("--output").value_or("cumulus-render");
+
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  std::map<std::string, std::vector<double>> passMs;
+  std::vector<double> wallMs;
+  std::vector<std::string> order;
+  Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
+  for (int i = 0; i < repeat; ++i) {
+    out = (*renderer)->render(*request);
+    if (!out) return fail(out.error());
+    if (out->precompute.computed)
+      std::fprintf(stderr, "cumulus: computed the atmosphere tables in %.0f ms%s\n", out->precompute.wall_ms,
+                   (*renderer)->cache() ? (" (cached in " + (*renderer)->cache()->dir().string() + ")").c_str() : "");
+    else
+      wallMs.push_back(out->wall_ms);  // timings exclude the one-off precompute
+    for (const auto& p : out->passes) {
+      if (!passMs.count(p.name)) order.push_back(p.name);
+      passMs[p.name].push_back(p.ms);
+    }
+  }
+  if (timings) {
+    std::printf("device time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
+                request->output.width, request->output.height, (*renderer)->context().chosenDevice().name.c_str());
+    double total = 0;
+    for (const auto& name : order) {
+      const double m = median(passMs[name]);
+      total += m;
+      std::printf("  %-28s %9.3f ms\n", name.c_str(), m);
+    }
+    std::printf("  %-28s %9.3f ms\n", "sum of pass medians", total);
+    if (!wallMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (wall, median)", median(wallMs));
+  }
+
+  const image::Attributes attrs = outputAttributes(*request);
+  const auto& fmt = request->output.format;
+  if (fmt == "exr" || fmt == "both") {
+    const std::string path = base + ".exr";
+    auto type = request->output.exr_pixel == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
+    if (auto s = image::writeExr(path, out->image, type, attrs); !s) return fail(s.error());
+    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+  }
+  if (fmt == "png" || fmt == "both") {
+    const std::string path = base + ".png";
+    image::ToneMapSettings tm;
+    tm.exposure_ev = request->output.exposure_ev;
+    tm.bits = request->output.png_bits;
+    tm.dither = request->output.dither;
+    tm.curve = request->output.tone_curve == "linear" ? image::ToneCurve::Linear : image::ToneCurve::Filmic;
+    if (auto s = image::writePng(path, out->image, tm, attrs); !s) return fail(s.error());
+    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+  }
+  return kExitOk;
+}
+
+int cmdPrecompute(const Options& o) {
+  if (o.has("--no-cache")) return usageError("precompute fills the cache; --no-cache makes no sense here");
+  if (o.positional.size() > 1) return usageError("precompute takes at most one scene file");
+  auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
+  if (!request) return fail(request.error());
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  auto report = (*renderer)->precompute(request->atmosphere);
+  if (!report) return fail(report.error());
+  const std::string dir = (*renderer)->cache()->dir().string();
+  if (!report->computed) {
+    std::printf("atmosphere tables already cached in %s (loaded in %.1f ms)\n", dir.c_str(), report->wall_ms);
+    return kExitOk;
+  }
+  std::printf("computed the atmosphere tables in %.1f ms (wall), cached in %s\n", report->wall_ms, dir.c_str());
+  printPasses(report->passes);
+  return kExitOk;
+}
+
+int cmdLutDump(const Options& o) {
+  if (o.positional.size() != 2 || o.positional[0] != "dump") return usageError("usage: cumulus lut dump NAME -o FILE.exr");
+  const std::string name = o.positional[1];
+  auto outPath = o.get("--output");
+  if (!outPath) return usageError("lut dump needs -o FILE.exr");
+  auto request = loadRequest(o.get("--scene"));
+  if (!request) return fail(request.error());
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  auto& atm = (*renderer)->atmosphere();
+  // A render prepares the precomputed tables and fills the per-frame ones for the scene.
+  request->output.width = std::min(request->output.width, 64);
+  request->output.height = std::min(request->output.height, 36);
+  if (auto r = (*renderer)->render(*request); !r) return fail(r.error());
+  auto& ctx = (*renderer)->context();
+  const bool aerial = name == "aerial-inscatter" || name == "aerial-transmittance";
+  if (aerial) {
+    if (auto s = ctx.submitAndWait([&](VkCommandBuffer cmd) { atm.recordAerial(cmd, nullptr); }); !s) return fail(s.error());
+  }
+  const std::map<std::string, std::pair<const vk::Image*, std::string>> tables = {
+      {"transmittance", {&atm.transmittance(), "x: view zenith cosine mu (Bruneton mapping), y: radius (sqrt mapping)"}},
+      {"multiscatter", {&atm.multiscatter(), "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; per unit sun irradiance"}},
+      {"irradiance", {&atm.irradiance(), "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; W m^-2 nm^-1"}},
+      {"skyview", {&atm.skyView(), "x: azimuth from the sun 0..pi, y: zenith (row 0 = nadir, horizon between the halves)"}},
+      {"aerial-inscatter", {&atm.aerialInscatter(), "slices tiled left to right: x,y screen cells, slice k at (k+1)/D of the max distance"}},
+      {"aerial-transmittance", {&atm.aerialTransmittance(), "slices tiled left to right, as aerial-inscatter"}},
+  };
+  auto it = tables.find(name);
+  if (it == tables.end()) return usageError("unknown LUT '" + name + "'");
+  const vk::Image& img = *it->second.first;
+  auto bytes = img.readback(ctx);
+  if (!bytes) return fail(bytes.error());
+  const auto e = img.extent();
+  // A 3D table is written with its slices side by side.
+  image::FloatImage out(int(e.width * e.depth), int(e.height));
+  const float* src = reinterpret_cast<const float*>(bytes->data());
+  for (uint32_t z = 0; z < e.depth; ++z)
+    for (uint32_t y = 0; y < e.height; ++y)
+      for (uint32_t x = 0; x < e.width; ++x) {
+        const float* s = src + 4 * ((size_t(z) * e.height + y) * e.width + x);
+        float* d = out.pixel(int(z * e.width + x), int(y));
+        d[0] = s[0];
+        d[1] = s[1];
+        d[2] = s[2];
+        d[3] = 1.0f;
+      }
+  image::Attributes attrs = outputAttributes(*request);
+  attrs["cumulus:lut"] = name;
+  attrs["cumulus:lut_size"] = std::to_string(e.width) + "x" + std::to_string(e.height) + "x" + std::to_string(e.depth);
+  attrs["cumulus:lut_parameterisation"] = it->second.second;
+  if (auto s = image::writeExr(*outPath, out, image::ExrPixelType::Float, attrs); !s) return fail(s.error());
+  std::printf("wrote %s (%s, %ux%ux%u)\n", std::filesystem::absolute(*outPath).string().c_str(), name.c_str(), e.width,
+              e.height, e.depth);
+  return kExitOk;
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& args) {
+  if (args.empty()) return usageError("no command given");
+  const std::string cmd = args[0];
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    std::printf("%s", kUsage);
+    return kExitOk;
+  }
+  auto opts = parseOptions(args, 1);
+  if (!opts) return usageError(opts.error().message);
+  if (opts->has("--help")) {
+    std::printf("%s", kUsage);
+    return kExitOk;
+  }
+  if (opts->has("--quiet")) log::setLevel(log::Level::Error);
+  if (cmd == "info") return cmdInfo(*opts);
+  if (cmd == "render") return cmdRender(*opts);
+  if (cmd == "precompute") return cmdPrecompute(*opts);
+  if (cmd == "lut") return cmdLutDump(*opts);
+  if (cmd == "version") {
+    std::printf("%s\n", kRendererName);
+    return kExitOk;
+  }
+  return usageError("unknown command '" + cmd + "'");
+}
+
+}  // namespace cumulus::cli

@@ -1,0 +1,568 @@
+// Physically based atmosphere: pure functions shared by the GPU passes (GLSL) and the
+// double-precision CPU reference (C++), see shared/prelude.h for the rules.
+//
+// Model: spherical planet, Rayleigh and Mie scattering with exponential density profiles,
+// ozone absorption with a tent profile, after Bruneton & Neyret (2008, revised 2017) for the
+// transmittance parameterisation and Hillaire (2020, "A Scalable and Production Ready Sky and
+// Atmosphere Rendering Technique") for the multiple-scattering, sky-view and aerial-perspective
+// tables. Positions are in the planet frame (origin at the planet centre, +Y up at the world
+// origin); r is a radius in metres, mu a cosine with the local vertical.
+//
+// Table lookups are manual bilinear/trilinear filters over texel fetches, so that the GPU and
+// the CPU reference interpolate identically. The includer provides, for each table it uses,
+// IVec2 <name>Size() and Vec3 fetch<Name>(IVec2) and defines ATMO_HAS_<NAME> before including:
+//   ATMO_HAS_TRANSMITTANCE, ATMO_HAS_MULTISCATTER, ATMO_HAS_IRRADIANCE, ATMO_HAS_SKYVIEW,
+//   ATMO_HAS_AERIAL (IVec3 aerialSize(), fetchAerialInscatter(IVec3), fetchAerialTransmittance(IVec3)).
+
+const Real ATMO_PI = 3.14159265358979323846;
+
+// ---------------------------------------------------------------- phase functions
+CUMULUS_FN Real rayleighPhase(Real nu) { return 3.0 / (16.0 * ATMO_PI) * (1.0 + nu * nu); }
+
+// Cornette-Shanks (1992): Henyey-Greenstein-like forward peak with a Rayleigh-like (1 + nu^2)
+// factor; normalised to 1 over the sphere.
+CUMULUS_FN Real cornetteShanksPhase(Real g, Real nu) {
+  Real k = 3.0 / (8.0 * ATMO_PI) * (1.0 - g * g) / (2.0 + g * g);
+  return k * (1.0 + nu * nu) / pow(max(1.0 + g * g - 2.0 * g * nu, 1e-6), 1.5);
+}
+
+CUMULUS_FN Real isotropicPhase() { return 1.0 / (4.0 * ATMO_PI); }
+
+// ---------------------------------------------------------------- geometry
+CUMULUS_FN Real clampCosine(Real mu) { return clamp(mu, -1.0, 1.0); }
+
+// The discriminants are written as (R - r)(R + r) + (r mu)^2 rather than r^2 (mu^2 - 1) + R^2:
+// in float, r^2 ~ 4e13 loses ~1e6 m^2, which would move the horizon of a camera a few metres
+// above the ground by tens of percent.
+CUMULUS_FN Real distanceToTopBoundary(AtmosphereParams atm, Real r, Real mu) {
+  Real disc = (atm.topRadius_m - r) * (atm.topRadius_m + r) + (r * mu) * (r * mu);
+  return max(-r * mu + sqrt(max(disc, 0.0)), 0.0);
+}
+
+CUMULUS_FN Real distanceToBottomBoundary(AtmosphereParams atm, Real r, Real mu) {
+  Real disc = (atm.bottomRadius_m - r) * (atm.bottomRadius_m + r) + (r * mu) * (r * mu);
+  return max(-r * mu - sqrt(max(disc, 0.0)), 0.0);
+}
+
+CUMULUS_FN bool rayIntersectsGround(AtmosphereParams atm, Real r, Real mu) {
+  return mu < 0.0 && (atm.bottomRadius_m - r) * (atm.bottomRadius_m + r) + (r * mu) * (r * mu) >= 0.0;
+}
+
+// Distance to where the ray leaves the atmosphere or hits the ground.
+CUMULUS_FN Real distanceToBoundary(AtmosphereParams atm, Real r, Real mu) {
+  return rayIntersectsGround(atm, r, mu) ? distanceToBottomBoundary(atm, r, mu) : distanceToTopBoundary(atm, r, mu);
+}
+
+// Texel-centre mapping: x in [0,1] maps to the centres of the first and last of n texels.
+CUMULUS_FN Real unitToTexel(Real x, int n) { return 0.5 / Real(n) + x * (1.0 - 1.0 / Real(n)); }
+CUMULUS_FN Real texelToUnit(Real u, int n) { return (u - 0.5 / Real(n)) / (1.0 - 1.0 / Real(n)); }
+
+// ---------------------------------------------------------------- medium
+struct MediumSample {
+  Vec3 rayleighScattering;  // per m
+  Vec3 mieScattering;       // per m
+  Vec3 extinction;          // per m, all constituents
+};
+
+CUMULUS_FN MediumSample sampleMedium(AtmosphereParams atm, Real altitude_m) {
+  Real h = max(altitude_m, 0.0);
+  Real rayleighDensity = exp(-h / atm.rayleighScaleHeight_m);
+  Real mieDensity = exp(-h / atm.mieScaleHeight_m);
+  Real ozoneDensity = max(0.0, 1.0 - abs(h - atm.ozoneCenterAltitude_m) / atm.ozoneHalfWidth_m);
+  MediumSample m;
+  m.rayleighScattering = atm.rayleighScattering_per_m * rayleighDensity;
+  m.mieScattering = atm.mieScattering_per_m * mieDensity;
+  m.extinction = m.rayleighScattering + atm.mieExtinction_per_m * mieDensity + atm.ozoneAbsorption_per_m * ozoneDensity;
+  return m;
+}
+
+// (1 - exp(-x)) / x, stable for small x: the integral of exp(-sigma t) over a segment divided
+// by its length, so that in-scattering is integrated exactly for a piecewise-constant medium.
+CUMULUS_FN Real oneMinusExpOverX(Real x) { return x < 1e-4 ? 1.0 - 0.5 * x : (1.0 - exp(-x)) / x; }
+CUMULUS_FN Vec3 oneMinusExpOverX3(Vec3 x) {
+  Vec3 r;
+  r.x = oneMinusExpOverX(x.x);
+  r.y = oneMinusExpOverX(x.y);
+  r.z = oneMinusExpOverX(x.z);
+  return r;
+}
+
+// ---------------------------------------------------------------- transmittance table
+// Bruneton's parameterisation: u from the distance to the top boundary (rays above the horizon
+// only), v from the distance to the horizon.
+CUMULUS_FN Real horizonDistanceAtTop(AtmosphereParams atm) {
+  return sqrt((atm.topRadius_m - atm.bottomRadius_m) * (atm.topRadius_m + atm.bottomRadius_m));
+}
+
+CUMULUS_FN Vec2 transmittanceUvFromRMu(AtmosphereParams atm, Real r, Real mu, IVec2 size) {
+  Real H = horizonDistanceAtTop(atm);
+  Real rho = sqrt(max((r - atm.bottomRadius_m) * (r + atm.bottomRadius_m), 0.0));
+  Real d = distanceToTopBoundary(atm, r, mu);
+  Real dMin = atm.topRadius_m - r;
+  Real dMax = rho + H;
+  Real xMu = clamp((d - dMin) / max(dMax - dMin, 1e-3), 0.0, 1.0);
+  Real xR = clamp(rho / H, 0.0, 1.0);
+  return Vec2(unitToTexel(xMu, size.x), unitToTexel(xR, size.y));
+}
+
+CUMULUS_FN Vec2 rMuFromTransmittanceUv(AtmosphereParams atm, Vec2 uv, IVec2 size) {
+  Real xMu = texelToUnit(uv.x, size.x);
+  Real xR = texelToUnit(uv.y, size.y);
+  Real H = horizonDistanceAtTop(atm);
+  Real rho = H * xR;
+  Real r = sqrt(rho * rho + atm.bottomRadius_m * atm.bottomRadius_m);
+  Real dMin = atm.topRadius_m - r;
+  Real dMax = rho + H;
+  Real d = dMin + xMu * (dMax - dMin);
+  Real mu = d == 0.0 ? 1.0 : (H * H - rho * rho - d * d) / (2.0 * r * d);
+  return Vec2(r, clampCosine(mu));
+}
+
+// Transmittance from (r, mu) to the top of the atmosphere, by the midpoint rule.
+CUMULUS_FN Vec3 computeTransmittanceToTop(AtmosphereParams atm, Real r, Real mu, int steps) {
+  Real d = distanceToTopBoundary(atm, r, mu);
+  Real dt = d / Real(steps);
+  Vec3 opticalDepth = Vec3(0.0);
+  for (int i = 0; i < steps; ++i) {
+    Real t = (Real(i) + 0.5) * dt;
+    Real rt = sqrt(t * t + 2.0 * r * mu * t + r * r);
+    opticalDepth += sampleMedium(atm, rt - atm.bottomRadius_m).extinction * dt;
+  }
+  return exp(-opticalDepth);
+}
+
+CUMULUS_FN Vec3 transmittanceTexel(AtmosphereParams atm, IVec2 texel, IVec2 size) {
+  Vec2 uv = (Vec2(texel) + Vec2(0.5)) / Vec2(size);
+  Vec2 rMu = rMuFromTransmittanceUv(atm, uv, size);
+  return computeTransmittanceToTop(atm, rMu.x, rMu.y, ATMO_TRANSMITTANCE_STEPS);
+}
+
+// Bilinear filter with clamp-to-edge over a fetch function, texel centres at (i + 0.5) / size.
+#define ATMO_DEFINE_BILINEAR(NAME, FETCH, SIZE)                              \
+  CUMULUS_FN Vec3 NAME(Vec2 uv) {                                            \
+    IVec2 size = SIZE();                                                     \
+    Vec2 t = uv * Vec2(size) - Vec2(0.5);                                    \
+    Vec2 t0 = floor(t);                                                      \
+    Vec2 f = t - t0;                                                         \
+    IVec2 i0 = clamp(IVec2(t0), IVec2(0), size - IVec2(1));                  \
+    IVec2 i1 = clamp(IVec2(t0) + IVec2(1), IVec2(0), size - IVec2(1));       \
+    Vec3 a = mix(FETCH(IVec2(i0.x, i0.y)), FETCH(IVec2(i1.x, i0.y)), f.x);   \
+    Vec3 b = mix(FETCH(IVec2(i0.x, i1.y)), FETCH(IVec2(i1.x, i1.y)), f.x);   \
+    return mix(a, b, f.y);                                                   \
+  }
+
+#ifdef ATMO_HAS_TRANSMITTANCE
+ATMO_DEFINE_BILINEAR(sampleTransmittanceTable, fetchTransmittance, transmittanceSize)
+
+// Transmittance to the top of the atmosphere (meaningful for rays above the horizon).
+CUMULUS_FN Vec3 transmittanceToTop(AtmosphereParams atm, Real r, Real mu) {
+  return sampleTransmittanceTable(transmittanceUvFromRMu(atm, r, mu, transmittanceSize()));
+}
+
+// Transmittance of sunlight reaching radius r with the sun at zenith cosine muSun, including
+// the planet's shadow, softened over the sun's disk (the fraction of the disk above the horizon).
+CUMULUS_FN Vec3 sunTransmittance(AtmosphereParams atm, Real r, Real muSun) {
+  Real sinHorizon = atm.bottomRadius_m / r;
+  Real cosHorizon = -sqrt(max(1.0 - sinHorizon * sinHorizon, 0.0));
+  Real w = sinHorizon * atm.sunAngularRadius_rad;
+  return transmittanceToTop(atm, r, muSun) * smoothstep(-w, w, muSun - cosHorizon);
+}
+
+// Transmittance between (r, mu) and the point at distance d along the ray (Bruneton's ratio of
+// two table values; rayHitsGround picks the pair of rays that stay above the horizon).
+CUMULUS_FN Vec3 transmittanceAlongRay(AtmosphereParams atm, Real r, Real mu, Real d, bool rayHitsGround) {
+  Real rd = sqrt(max(d * d + 2.0 * r * mu * d + r * r, atm.bottomRadius_m * atm.bottomRadius_m));
+  Real mud = clampCosine((r * mu + d) / rd);
+  Vec3 t;
+  if (rayHitsGround) t = transmittanceToTop(atm, rd, -mud) / max(transmittanceToTop(atm, r, -mu), Vec3(1e-20));
+  else t = transmittanceToTop(atm, r, mu) / max(transmittanceToTop(atm, rd, mud), Vec3(1e-20));
+  return min(t, Vec3(1.0));
+}
+#endif
+
+// ---------------------------------------------------------------- multiple scattering table
+// Hillaire (2020) section 5.5: the radiance Psi_ms that infinite orders of scattering add, per
+// unit sun irradiance, assuming isotropic scattering of the light reaching a point. Indexed by
+// (sun zenith cosine, altitude).
+CUMULUS_FN Vec2 multiscatterUvFromRMuSun(AtmosphereParams atm, Real r, Real muSun, IVec2 size) {
+  Real x = clamp(0.5 * muSun + 0.5, 0.0, 1.0);
+  Real y = clamp((r - atm.bottomRadius_m) / (atm.topRadius_m - atm.bottomRadius_m), 0.0, 1.0);
+  return Vec2(unitToTexel(x, size.x), unitToTexel(y, size.y));
+}
+
+CUMULUS_FN Vec2 rMuSunFromMultiscatterUv(AtmosphereParams atm, Vec2 uv, IVec2 size) {
+  Real muSun = clampCosine(2.0 * texelToUnit(uv.x, size.x) - 1.0);
+  // Keep r off the exact boundaries, where every ray has zero length on one side.
+  Real r = atm.bottomRadius_m + clamp(texelToUnit(uv.y, size.y), 0.0, 1.0) * (atm.topRadius_m - atm.bottomRadius_m);
+  r = clamp(r, atm.bottomRadius_m + 1.0, atm.topRadius_m - 1.0);
+  return Vec2(r, muSun);
+}
+
+// The tables indexed by sun zenith cosine put the point at (0, r, 0) and the sun in the x-y plane.
+CUMULUS_FN Vec3 sunDirectionInTablePlane(Real muSun) { return Vec3(sqrt(max(1.0 - muSun * muSun, 0.0)), muSun, 0.0); }
+
+#ifdef ATMO_HAS_TRANSMITTANCE
+CUMULUS_FN Vec3 multiscatterTexel(AtmosphereParams atm, IVec2 texel, IVec2 size) {
+  Vec2 uv = (Vec2(texel) + Vec2(0.5)) / Vec2(size);
+  Vec2 rMuSun = rMuSunFromMultiscatterUv(atm, uv, size);
+  Real r = rMuSun.x;
+  Real muSun = rMuSun.y;
+  Vec3 pos = Vec3(0.0, r, 0.0);
+  Vec3 sunDir = sunDirectionInTablePlane(muSun);
+  Vec3 secondOrder = Vec3(0.0);  // L_2nd of Hillaire's eq. 6, averaged over the sphere
+  Vec3 transfer = Vec3(0.0);     // f_ms of eq. 7
+  int n = ATMO_MULTISCATTER_DIRS_SQRT;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      // Stratified uniform directions over the sphere (equal-area in cos(theta)).
+      Real cosTheta = 1.0 - 2.0 * (Real(j) + 0.5) / Real(n);
+      Real sinTheta = sqrt(max(1.0 - cosTheta * cosTheta, 0.0));
+      Real phi = 2.0 * ATMO_PI * (Real(i) + 0.5) / Real(n);
+      Vec3 dir = Vec3(sinTheta * cos(phi), cosTheta, sinTheta * sin(phi));
+      Real mu = cosTheta;
+      bool hitsGround = rayIntersectsGround(atm, r, mu);
+      Real tMax = hitsGround ? distanceToBottomBoundary(atm, r, mu) : distanceToTopBoundary(atm, r, mu);
+      Real dt = tMax / Real(ATMO_MULTISCATTER_STEPS);
+      Vec3 throughput = Vec3(1.0);
+      Vec3 L = Vec3(0.0);
+      Vec3 F = Vec3(0.0);
+      for (int s = 0; s < ATMO_MULTISCATTER_STEPS; ++s) {
+        Real t = (Real(s) + 0.5) * dt;
+        Vec3 p = pos + dir * t;
+        Real rt = length(p);
+        MediumSample m = sampleMedium(atm, rt - atm.bottomRadius_m);
+        Vec3 scattering = m.rayleighScattering + m.mieScattering;
+        Vec3 stepTransmittance = exp(-m.extinction * dt);
+        Vec3 segment = throughput * oneMinusExpOverX3(m.extinction * dt) * dt;
+        Vec3 sunT = sunTransmittance(atm, rt, dot(p, sunDir) / rt);
+        L += segment * scattering * sunT * isotropicPhase();
+        F += segment * scattering;
+        throughput *= stepTransmittance;
+      }
+      if (hitsGround) {
+        // Light reflected by the Lambertian ground is part of the second order, as in Hillaire.
+        Vec3 p = pos + dir * tMax;
+        Vec3 nrm = normalize(p);
+        Real muSunGround = dot(nrm, sunDir);
+        L += throughput * sunTransmittance(atm, atm.bottomRadius_m, muSunGround) * max(muSunGround, 0.0) *
+             atm.groundAlbedo / ATMO_PI;
+      }
+      secondOrder += L;
+      transfer += F;
+    }
+  }
+  // Uniform directions: the integral over the sphere times the isotropic phase 1/(4 pi) is the mean.
+  Real invCount = 1.0 / Real(n * n);
+  secondOrder *= invCount;
+  transfer *= invCount;
+  return secondOrder / (Vec3(1.0) - transfer);  // geometric series of eq. 9
+}
+#endif
+
+#ifdef ATMO_HAS_MULTISCATTER
+ATMO_DEFINE_BILINEAR(sampleMultiscatterTable, fetchMultiscatter, multiscatterSize)
+CUMULUS_FN Vec3 multiscatterLookup(AtmosphereParams atm, Real r, Real muSun) {
+  return sampleMultiscatterTable(multiscatterUvFromRMuSun(atm, r, muSun, multiscatterSize()));
+}
+#endif
+
+// ---------------------------------------------------------------- in-scattering along a ray
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_MULTISCATTER)
+struct ScatteringResult {
+  Vec3 radiance;       // in-scattered radiance reaching the ray origin, W m^-2 sr^-1 nm^-1
+  Vec3 transmittance;  // of the whole segment
+};
+
+// In-scattering between distances tStart and tEnd along pos + t dir, sun along sunDir: single
+// scattering with the Rayleigh and Cornette-Shanks phases plus Hillaire's multiple-scattering
+// term. `quadratic` spaces the steps as t ~ s^2, denser near the origin, for long paths.
+CUMULUS_FN ScatteringResult integrateScattering(AtmosphereParams atm, Vec3 pos, Vec3 dir, Vec3 sunDir, Real tStart,
+                                                Real tEnd, int steps, bool quadratic) {
+  Real nu = dot(dir, sunDir);
+  Real phaseR = rayleighPhase(nu);
+  Real phaseM = cornetteShanksPhase(atm.miePhaseG, nu);
+  ScatteringResult res;
+  res.radiance = Vec3(0.0);
+  res.transmittance = Vec3(1.0);
+  Real len = tEnd - tStart;
+  Real prev = tStart;
+  for (int s = 0; s < steps; ++s) {
+    Real a = (Real(s) + 1.0) / Real(steps);
+    Real next = tStart + len * (quadratic ? a * a : a);
+    Real dt = next - prev;
+    Real t = 0.5 * (prev + next);
+    prev = next;
+    Vec3 p = pos + dir * t;
+    Real rt = length(p);
+    Real muSun = dot(p, sunDir) / rt;
+    MediumSample m = sampleMedium(atm, rt - atm.bottomRadius_m);
+    Vec3 sunT = sunTransmittance(atm, rt, muSun);
+    Vec3 ms = multiscatterLookup(atm, rt, muSun);
+    Vec3 source = (m.rayleighScattering * phaseR + m.mieScattering * phaseM) * sunT +
+                  (m.rayleighScattering + m.mieScattering) * ms;
+    res.radiance += res.transmittance * source * oneMinusExpOverX3(m.extinction * dt) * dt;
+    res.transmittance *= exp(-m.extinction * dt);
+  }
+  res.radiance *= atm.solarIrradiance;
+  return res;
+}
+
+// ---------------------------------------------------------------- sky irradiance table
+// Irradiance on a horizontal surface from the whole sky (not the sun's direct beam), by
+// cosine-weighted stratified directions over the upper hemisphere. Same (muSun, altitude)
+// parameterisation as the multiple-scattering table.
+CUMULUS_FN Vec3 irradianceTexel(AtmosphereParams atm, IVec2 texel, IVec2 size) {
+  Vec2 uv = (Vec2(texel) + Vec2(0.5)) / Vec2(size);
+  Vec2 rMuSun = rMuSunFromMultiscatterUv(atm, uv, size);
+  Real r = rMuSun.x;
+  Real muSun = rMuSun.y;
+  Vec3 pos = Vec3(0.0, r, 0.0);
+  Vec3 sunDir = sunDirectionInTablePlane(muSun);
+  Vec3 sum = Vec3(0.0);
+  for (int j = 0; j < ATMO_IRRADIANCE_DIRS_ZENITH; ++j) {
+    Real u = (Real(j) + 0.5) / Real(ATMO_IRRADIANCE_DIRS_ZENITH);
+    Real cosTheta = sqrt(1.0 - u);  // pdf cos(theta) / pi
+    Real sinTheta = sqrt(u);
+    for (int i = 0; i < ATMO_IRRADIANCE_DIRS_AZIMUTH; ++i) {
+      Real phi = 2.0 * ATMO_PI * (Real(i) + 0.5) / Real(ATMO_IRRADIANCE_DIRS_AZIMUTH);
+      Vec3 dir = Vec3(sinTheta * cos(phi), cosTheta, sinTheta * sin(phi));
+      Real tMax = distanceToBoundary(atm, r, cosTheta);
+      sum += integrateScattering(atm, pos, dir, sunDir, 0.0, tMax, ATMO_IRRADIANCE_STEPS, true).radiance;
+    }
+  }
+  return sum * (ATMO_PI / Real(ATMO_IRRADIANCE_DIRS_ZENITH * ATMO_IRRADIANCE_DIRS_AZIMUTH));
+}
+#endif
+
+#ifdef ATMO_HAS_IRRADIANCE
+ATMO_DEFINE_BILINEAR(sampleIrradianceTable, fetchIrradiance, irradianceSize)
+CUMULUS_FN Vec3 skyIrradianceLookup(AtmosphereParams atm, Real r, Real muSun) {
+  return sampleIrradianceTable(multiscatterUvFromRMuSun(atm, r, muSun, irradianceSize()));
+}
+#endif
+
+// ---------------------------------------------------------------- sky-view table
+// Per frame, at the camera's altitude: radiance towards the camera by (azimuth from the sun in
+// [0, pi], view zenith). The zenith axis is split at the horizon, sky in the upper half of the
+// rows and ground in the lower, each half squeezed quadratically towards the horizon, where
+// the sky changes fastest. A lookup never blends across the horizon.
+CUMULUS_FN Real horizonZenithAngle(AtmosphereParams atm, Real r) {
+  Real rho = sqrt(max((r - atm.bottomRadius_m) * (r + atm.bottomRadius_m), 0.0));
+  return acos(clampCosine(-rho / r));
+}
+
+// Returns the view zenith angle of row coordinate v in [0, 1] (v = 0.5 is the horizon).
+CUMULUS_FN Real skyViewZenithFromUnit(AtmosphereParams atm, Real r, Real v) {
+  Real thetaH = horizonZenithAngle(atm, r);
+  if (v >= 0.5) {
+    Real a = 2.0 * v - 1.0;
+    return thetaH * (1.0 - a * a);
+  }
+  Real a = 1.0 - 2.0 * v;
+  return thetaH + (ATMO_PI - thetaH) * a * a;
+}
+
+CUMULUS_FN Real skyViewUnitFromZenith(AtmosphereParams atm, Real r, Real theta, bool hitsGround) {
+  Real thetaH = horizonZenithAngle(atm, r);
+  if (!hitsGround) return 0.5 + 0.5 * sqrt(clamp(1.0 - theta / thetaH, 0.0, 1.0));
+  return 0.5 - 0.5 * sqrt(clamp((theta - thetaH) / (ATMO_PI - thetaH), 0.0, 1.0));
+}
+
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_MULTISCATTER)
+// One texel of the sky-view table for a camera at radius r with the sun at zenith cosine muSun.
+CUMULUS_FN Vec3 skyViewTexel(AtmosphereParams atm, Real r, Real muSun, IVec2 texel, IVec2 size) {
+  Real azimuth = ATMO_PI * Real(texel.x) / Real(size.x - 1);
+  Real v = Real(texel.y) / Real(size.y - 1);
+  bool ground = texel.y < size.y / 2;  // rows below the middle look at the ground
+  Real theta = skyViewZenithFromUnit(atm, r, v);
+  Real mu = cos(theta);
+  Vec3 pos = Vec3(0.0, r, 0.0);
+  Vec3 sunDir = sunDirectionInTablePlane(muSun);
+  Real sinTheta = sqrt(max(1.0 - mu * mu, 0.0));
+  Vec3 dir = Vec3(sinTheta * cos(azimuth), mu, sinTheta * sin(azimuth));
+  Real tMax = ground ? distanceToBottomBoundary(atm, r, mu) : distanceToTopBoundary(atm, r, mu);
+  // A ground row whose ray misses the ground by rounding (at the horizon) ends at the top.
+  if (ground && !rayIntersectsGround(atm, r, mu)) tMax = distanceToTopBoundary(atm, r, mu);
+  return integrateScattering(atm, pos, dir, sunDir, 0.0, tMax, ATMO_SKYVIEW_STEPS, true).radiance;
+}
+#endif
+
+#ifdef ATMO_HAS_SKYVIEW
+// Sky-view lookup: bilinear in azimuth, and in zenith within the sky or the ground half only.
+CUMULUS_FN Vec3 skyViewLookup(AtmosphereParams atm, Real r, Real mu, Real azimuth, bool hitsGround) {
+  IVec2 size = skyViewSize();
+  Real theta = acos(clampCosine(mu));
+  Real x = clamp(azimuth / ATMO_PI, 0.0, 1.0) * Real(size.x - 1);
+  Real y = skyViewUnitFromZenith(atm, r, theta, hitsGround) * Real(size.y - 1);
+  int half_ = size.y / 2;
+  if (hitsGround) y = min(y, Real(half_ - 1));
+  else y = max(y, Real(half_));
+  Real x0 = floor(x);
+  Real y0 = floor(y);
+  Real fx = x - x0;
+  Real fy = y - y0;
+  int ix0 = int(x0);
+  int iy0 = int(y0);
+  int ix1 = min(ix0 + 1, size.x - 1);
+  int iy1 = min(iy0 + 1, size.y - 1);
+  if (hitsGround) iy1 = min(iy1, half_ - 1);
+  Vec3 a = mix(fetchSkyView(IVec2(ix0, iy0)), fetchSkyView(IVec2(ix1, iy0)), fx);
+  Vec3 b = mix(fetchSkyView(IVec2(ix0, iy1)), fetchSkyView(IVec2(ix1, iy1)), fx);
+  return mix(a, b, fy);
+}
+#endif
+
+// ---------------------------------------------------------------- sun disk
+// Radiance of the solar disk (before atmospheric transmittance) at cosine cosToSun from its
+// centre, zero outside it. Linear limb darkening I(m) = 1 - k (1 - m), m the cosine across the
+// disk, normalised so that the disk delivers exactly solarIrradiance.
+const Real ATMO_LIMB_DARKENING = 0.6;  // k for visible light (Allen's Astrophysical Quantities, ~0.6 at 550 nm)
+CUMULUS_FN Vec3 sunDiskRadiance(AtmosphereParams atm, Real cosToSun) {
+  Real cosRadius = cos(atm.sunAngularRadius_rad);
+  if (cosToSun < cosRadius) return Vec3(0.0);
+  Real sinRadius = sin(atm.sunAngularRadius_rad);
+  Real sinToSun = sqrt(max(1.0 - cosToSun * cosToSun, 0.0));
+  Real x = min(sinToSun / sinRadius, 1.0);          // 0 at the centre, 1 at the limb
+  Real m = sqrt(max(1.0 - x * x, 0.0));
+  Real solidAngle = 2.0 * ATMO_PI * (1.0 - cosRadius);
+  // Mean of 1 - k (1 - m) over the disk (uniform in x^2) is 1 - k / 3.
+  Real profile = (1.0 - ATMO_LIMB_DARKENING * (1.0 - m)) / (1.0 - ATMO_LIMB_DARKENING / 3.0);
+  return atm.solarIrradiance * (profile / solidAngle);
+}
+
+// ---------------------------------------------------------------- frame helpers
+CUMULUS_FN Vec3 planetPosition(AtmosphereParams atm, Vec3 world_m) {
+  return world_m + Vec3(0.0, atm.bottomRadius_m, 0.0);
+}
+
+// View direction through pixel (x, y) (row 0 at the top, pixel centres at +0.5).
+CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
+  Vec2 ndc = Vec2(2.0 * pixel.x / frame.projection.z - 1.0, 1.0 - 2.0 * pixel.y / frame.projection.w);
+  Vec3 d = Vec3(frame.cameraForward) + Vec3(frame.cameraRight) * (ndc.x * frame.projection.x) +
+           Vec3(frame.cameraUp) * (ndc.y * frame.projection.y);
+  return normalize(d);
+}
+
+// Azimuth between the view and the sun around the local vertical, in [0, pi].
+CUMULUS_FN Real azimuthFromSun(Vec3 up, Vec3 dir, Vec3 sunDir) {
+  Vec3 a = dir - up * dot(dir, up);
+  Vec3 b = sunDir - up * dot(sunDir, up);
+  Real la = length(a);
+  Real lb = length(b);
+  if (la < 1e-6 || lb < 1e-6) return 0.0;
+  return acos(clampCosine(dot(a, b) / (la * lb)));
+}
+
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_IRRADIANCE)
+struct PointLight {
+  Vec3 sunTransmittance;  // fraction of the solar irradiance reaching the point (with planet shadow)
+  Vec3 skyIrradiance;     // W m^-2 nm^-1 on a horizontal surface, from the sky only
+};
+
+// What the clouds are lit by: sunlight and skylight at any point of the atmosphere.
+CUMULUS_FN PointLight lightAtPoint(AtmosphereParams atm, Vec3 world_m, Vec3 sunDir) {
+  Vec3 p = planetPosition(atm, world_m);
+  Real r = max(length(p), atm.bottomRadius_m);
+  Real muSun = dot(p, sunDir) / length(p);
+  PointLight l;
+  l.sunTransmittance = sunTransmittance(atm, r, muSun);
+  l.skyIrradiance = skyIrradianceLookup(atm, r, muSun);
+  return l;
+}
+#endif
+
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_IRRADIANCE) && defined(ATMO_HAS_SKYVIEW)
+// Radiance reaching the camera along `dir`: sky (from the sky-view table) with the sun disk, or
+// the Lambertian ground lit by sun and sky with the air in between.
+CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec3 dir) {
+  Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
+  Real r = length(cam);
+  Vec3 up = cam / r;
+  Vec3 sunDir = Vec3(frame.sunDirection);
+  Real mu = dot(dir, up);
+  bool hitsGround = rayIntersectsGround(atm, r, mu);
+  Vec3 L = skyViewLookup(atm, r, mu, azimuthFromSun(up, dir, sunDir), hitsGround);
+  if (!hitsGround) {
+    Vec3 disk = sunDiskRadiance(atm, dot(dir, sunDir));
+    // Only the few pixels on the disk pay for the transmittance lookup.
+    if (disk.x > 0.0) L += disk * transmittanceToTop(atm, r, mu);
+    return L;
+  }
+  Real d = distanceToBottomBoundary(atm, r, mu);
+  Vec3 nrm = normalize(cam + dir * d);
+  Real muSunGround = dot(nrm, sunDir);
+  Vec3 irradiance = atm.solarIrradiance * sunTransmittance(atm, atm.bottomRadius_m, muSunGround) * max(muSunGround, 0.0) +
+                    skyIrradianceLookup(atm, atm.bottomRadius_m, muSunGround);
+  return L + transmittanceAlongRay(atm, r, mu, d, true) * irradiance * atm.groundAlbedo / ATMO_PI;
+}
+#endif
+
+// ---------------------------------------------------------------- aerial perspective
+// Per frame: a camera-aligned volume (screen x, screen y, distance) of in-scattered radiance
+// and transmittance from the camera to each slice. Slice k holds the values at distance
+// (k + 1) * maxDistance / depth; distance 0 is implicit (no air, transmittance 1).
+CUMULUS_FN Real aerialSliceDistance(SkyFrameParams frame, int slice, int depth) {
+  return frame.aerial.x * Real(slice + 1) / Real(depth);
+}
+
+CUMULUS_FN Vec3 aerialViewDirection(SkyFrameParams frame, IVec2 cell, IVec2 size) {
+  Vec2 pixel = (Vec2(cell) + Vec2(0.5)) / Vec2(size) * Vec2(frame.projection.z, frame.projection.w);
+  return viewDirection(frame, pixel);
+}
+
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_MULTISCATTER)
+// In-scattering over one slice [t0, t1] from the camera along dir, stopped at the ground.
+CUMULUS_FN ScatteringResult aerialSegment(AtmosphereParams atm, SkyFrameParams frame, Vec3 dir, Real t0, Real t1) {
+  Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
+  Real r = length(cam);
+  Real mu = dot(dir, cam / r);
+  Real tLimit = distanceToBoundary(atm, r, mu);
+  Real a = min(t0, tLimit);
+  Real b = min(t1, tLimit);
+  return integrateScattering(atm, cam, dir, Vec3(frame.sunDirection), a, b, ATMO_AERIAL_SUBSTEPS, false);
+}
+#endif
+
+#ifdef ATMO_HAS_AERIAL
+struct AerialSample {
+  Vec3 transmittance;
+  Vec3 inscatter;
+};
+
+// Trilinear lookup of the aerial-perspective volume for a world point seen by the camera.
+CUMULUS_FN AerialSample aerialPerspectiveAt(SkyFrameParams frame, Vec3 world_m) {
+  IVec3 size = aerialSize();
+  Vec3 v = world_m - Vec3(frame.cameraPosition_m);
+  Real dist = length(v);
+  Real fwd = dot(v, Vec3(frame.cameraForward));
+  Vec2 ndc = Vec2(dot(v, Vec3(frame.cameraRight)) / (max(fwd, 1e-3) * frame.projection.x),
+                  dot(v, Vec3(frame.cameraUp)) / (max(fwd, 1e-3) * frame.projection.y));
+  Vec2 uv = Vec2(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y);
+  Vec2 t = clamp(uv * Vec2(size.x, size.y) - Vec2(0.5), Vec2(0.0), Vec2(size.x - 1, size.y - 1));
+  Real z = dist / frame.aerial.x * Real(size.z) - 1.0;  // slice coordinate; -1 is the camera
+  z = min(z, Real(size.z - 1));
+  Vec2 t0 = floor(t);
+  Vec2 f = t - t0;
+  IVec2 i0 = IVec2(t0);
+  IVec2 i1 = min(i0 + IVec2(1), IVec2(size.x - 1, size.y - 1));
+  Real z0 = floor(z);
+  Real fz = z - z0;
+  int k0 = int(z0);
+  int k1 = min(k0 + 1, size.z - 1);
+  AerialSample s;
+  s.transmittance = Vec3(0.0);
+  s.inscatter = Vec3(0.0);
+  for (int c = 0; c < 4; ++c) {
+    IVec2 ij = IVec2(c % 2 == 0 ? i0.x : i1.x, c / 2 == 0 ? i0.y : i1.y);
+    Real w = (c % 2 == 0 ? 1.0 - f.x : f.x) * (c / 2 == 0 ? 1.0 - f.y : f.y);
+    // Below slice 0 interpolate towards the camera, where transmittance is 1 and in-scatter 0.
+    Vec3 ta = k0 < 0 ? Vec3(1.0) : fetchAerialTransmittance(IVec3(ij, k0));
+    Vec3 sa = k0 < 0 ? Vec3(0.0) : fetchAerialInscatter(IVec3(ij, k0));
+    Vec3 tb = fetchAerialTransmittance(IVec3(ij, max(k1, 0)));
+    Vec3 sb = fetchAerialInscatter(IVec3(ij, max(k1, 0)));
+    s.transmittance += w * mix(ta, tb, fz);
+    s.inscatter += w * mix(sa, sb, fz);
+  }
+  return s;
+}
+#endif

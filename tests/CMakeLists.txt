@@ -1,0 +1,19 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Golden images live in the source tree; CUMULUS_UPDATE_GOLDENS=1 rewrites them there.
+set(CUMULUS_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/golden)
+set(CUMULUS_TEST_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/out)
+
+function(cumulus_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main cumulus_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    CUMULUS_GOLDEN_DIR="${CUMULUS_GOLDEN_DIR}" CUMULUS_TEST_OUT_DIR="${CUMULUS_TEST_OUT_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}" TIMEOUT 900)
+endfunction()
+
+cumulus_add_test(cumulus_common_test SOURCES common_test.cpp LIBS cumulus_common LABELS unit)
+cumulus_add_test(cumulus_image_test SOURCES image_test.cpp LIBS cumulus_image LABELS unit)
