@@ -11,6 +11,7 @@ set(CUMULUS_SHADER_SOURCES
   atmosphere/sky.vert
   atmosphere/sky.frag
   test/fill.comp
+  test/spin.comp
 )
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spv)

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "common/hash.hpp"
+#include "embedded_shaders.h"
 
 namespace cumulus::atmosphere {
 
@@ -38,6 +39,12 @@ uint64_t precomputedKey(const gpu::AtmosphereParams& params, const LutSizes& siz
   h.bytes(&params, sizeof params);
   for (const vk::Extent3& e : {sizes.transmittance, sizes.multiscatter, sizes.irradiance})
     h.u64(e.width).u64(e.height).u64(e.depth);
+  // The compiled shaders that fill the tables: any change to their math (or to anything they
+  // include) changes the key, so a stale table is never loaded after an upgrade.
+  for (const char* shader : {"atmosphere/transmittance.comp", "atmosphere/multiscatter.comp", "atmosphere/irradiance.comp"}) {
+    const auto words = shaders::find(shader);
+    h.str(shader).bytes(words.data(), words.size_bytes());
+  }
   return h.value();
 }
 

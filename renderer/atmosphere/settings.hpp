@@ -41,8 +41,9 @@ struct LutSizes {
   vk::Extent3 aerial{ATMO_AERIAL_W, ATMO_AERIAL_H, ATMO_AERIAL_D};
 };
 
-// Hash of everything that shapes the precomputed (per-atmosphere, not per-frame) tables, and
-// the format version of their cache file. Bump kLutFormatVersion when the shaders' math changes.
+// Hash of everything that shapes the precomputed (per-atmosphere, not per-frame) tables: the
+// parameters, the sizes, the SPIR-V of the shaders that compute them, and the layout version of
+// the cached payload (bump kLutFormatVersion when the payload layout changes).
 inline constexpr uint32_t kLutFormatVersion = 1;
 uint64_t precomputedKey(const gpu::AtmosphereParams& params, const LutSizes& sizes);
 

@@ -336,7 +336,14 @@ Status Context::init(const ContextOptions& optionsIn) {
 Context::~Context() {
   if (device_) {
     // A lost device may never go idle; destruction proceeds regardless.
-    if (!lost_) (void)vkDeviceWaitIdle(device_);
+    if (!lost_) {
+      (void)vkDeviceWaitIdle(device_);
+    } else {
+      // After a timeout the work may still be running; give it a bounded time to finish so the
+      // device is not destroyed under it (a truly hung device is destroyed regardless).
+      VkFence fence = fence_.get();
+      (void)vkWaitForFences(device_, 1, &fence, VK_TRUE, 10'000'000'000ull);
+    }
     fence_.reset();
     commandPool_.reset();
     vkDestroyDevice(device_, nullptr);

@@ -34,14 +34,27 @@ CUMULUS_FN Real clampCosine(Real mu) { return clamp(mu, -1.0, 1.0); }
 // The discriminants are written as (R - r)(R + r) + (r mu)^2 rather than r^2 (mu^2 - 1) + R^2:
 // in float, r^2 ~ 4e13 loses ~1e6 m^2, which would move the horizon of a camera a few metres
 // above the ground by tens of percent.
+// The roots of t^2 + 2 r mu t + (r^2 - R^2) are -r mu +- sqrt(disc); where the difference
+// cancels (a camera 2 m up looking down: 3.18e6 - (3.18e6 - 4) in float), the root is taken as
+// (r^2 - R^2) / (the other root) instead, which has no cancellation.
 CUMULUS_FN Real distanceToTopBoundary(AtmosphereParams atm, Real r, Real mu) {
-  Real disc = (atm.topRadius_m - r) * (atm.topRadius_m + r) + (r * mu) * (r * mu);
-  return max(-r * mu + sqrt(max(disc, 0.0)), 0.0);
+  Real c = (atm.topRadius_m - r) * (atm.topRadius_m + r);  // R^2 - r^2 >= 0 inside
+  Real q = sqrt(max(c + (r * mu) * (r * mu), 0.0));
+  return mu > 0.0 ? max(c, 0.0) / max(r * mu + q, 1e-9) : max(-r * mu + q, 0.0);
 }
 
 CUMULUS_FN Real distanceToBottomBoundary(AtmosphereParams atm, Real r, Real mu) {
-  Real disc = (atm.bottomRadius_m - r) * (atm.bottomRadius_m + r) + (r * mu) * (r * mu);
-  return max(-r * mu - sqrt(max(disc, 0.0)), 0.0);
+  Real c = (r - atm.bottomRadius_m) * (r + atm.bottomRadius_m);  // r^2 - R^2 >= 0 above ground
+  Real q = sqrt(max((r * mu) * (r * mu) - c, 0.0));
+  return max(c, 0.0) / max(-r * mu + q, 1e-9);
+}
+
+// Altitude above the ground at distance t along the ray (r, mu), without forming r^2 ~ 4e13
+// (whose float rounding is ~1e6 m^2, half a metre of altitude at the ground).
+CUMULUS_FN Real altitudeAlongRay(AtmosphereParams atm, Real r, Real mu, Real t) {
+  Real num = t * t + 2.0 * r * mu * t + (r - atm.bottomRadius_m) * (r + atm.bottomRadius_m);
+  Real rt = sqrt(max(t * (t + 2.0 * r * mu) + r * r, 0.0));
+  return num / (rt + atm.bottomRadius_m);
 }
 
 CUMULUS_FN bool rayIntersectsGround(AtmosphereParams atm, Real r, Real mu) {
@@ -118,15 +131,19 @@ CUMULUS_FN Vec2 rMuFromTransmittanceUv(AtmosphereParams atm, Vec2 uv, IVec2 size
   return Vec2(r, clampCosine(mu));
 }
 
-// Transmittance from (r, mu) to the top of the atmosphere, by the midpoint rule.
+// Transmittance from (r, mu) to the top of the atmosphere, by the midpoint rule on steps
+// spaced as t ~ s^2: a slanted ray from low altitude crosses the thin Mie layer (1.2 km scale
+// height) in its first kilometres, which equal steps of d / N resolve badly (0.2 % error at 64).
 CUMULUS_FN Vec3 computeTransmittanceToTop(AtmosphereParams atm, Real r, Real mu, int steps) {
   Real d = distanceToTopBoundary(atm, r, mu);
-  Real dt = d / Real(steps);
   Vec3 opticalDepth = Vec3(0.0);
+  Real prev = 0.0;
   for (int i = 0; i < steps; ++i) {
-    Real t = (Real(i) + 0.5) * dt;
-    Real rt = sqrt(t * t + 2.0 * r * mu * t + r * r);
-    opticalDepth += sampleMedium(atm, rt - atm.bottomRadius_m).extinction * dt;
+    Real a = (Real(i) + 1.0) / Real(steps);
+    Real next = d * a * a;
+    Real t = 0.5 * (prev + next);
+    opticalDepth += sampleMedium(atm, altitudeAlongRay(atm, r, mu, t)).extinction * (next - prev);
+    prev = next;
   }
   return exp(-opticalDepth);
 }
@@ -229,8 +246,9 @@ CUMULUS_FN Vec3 multiscatterTexel(AtmosphereParams atm, IVec2 texel, IVec2 size)
       for (int s = 0; s < ATMO_MULTISCATTER_STEPS; ++s) {
         Real t = (Real(s) + 0.5) * dt;
         Vec3 p = pos + dir * t;
-        Real rt = length(p);
-        MediumSample m = sampleMedium(atm, rt - atm.bottomRadius_m);
+        Real altitude = altitudeAlongRay(atm, r, mu, t);
+        Real rt = atm.bottomRadius_m + altitude;
+        MediumSample m = sampleMedium(atm, altitude);
         Vec3 scattering = m.rayleighScattering + m.mieScattering;
         Vec3 stepTransmittance = exp(-m.extinction * dt);
         Vec3 segment = throughput * oneMinusExpOverX3(m.extinction * dt) * dt;
@@ -286,6 +304,8 @@ CUMULUS_FN ScatteringResult integrateScattering(AtmosphereParams atm, Vec3 pos, 
   res.transmittance = Vec3(1.0);
   Real len = tEnd - tStart;
   Real prev = tStart;
+  Real r0 = length(pos);
+  Real mu0 = dot(pos, dir) / r0;
   for (int s = 0; s < steps; ++s) {
     Real a = (Real(s) + 1.0) / Real(steps);
     Real next = tStart + len * (quadratic ? a * a : a);
@@ -293,9 +313,10 @@ CUMULUS_FN ScatteringResult integrateScattering(AtmosphereParams atm, Vec3 pos, 
     Real t = 0.5 * (prev + next);
     prev = next;
     Vec3 p = pos + dir * t;
-    Real rt = length(p);
-    Real muSun = dot(p, sunDir) / rt;
-    MediumSample m = sampleMedium(atm, rt - atm.bottomRadius_m);
+    Real altitude = altitudeAlongRay(atm, r0, mu0, t);
+    Real rt = atm.bottomRadius_m + altitude;
+    Real muSun = dot(p, sunDir) / length(p);
+    MediumSample m = sampleMedium(atm, altitude);
     Vec3 sunT = sunTransmittance(atm, rt, muSun);
     Vec3 ms = multiscatterLookup(atm, rt, muSun);
     Vec3 source = (m.rayleighScattering * phaseR + m.mieScattering * phaseM) * sunT +

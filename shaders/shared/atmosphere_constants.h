@@ -15,12 +15,14 @@
 #define ATMO_AERIAL_H 32           // screen y
 #define ATMO_AERIAL_D 32           // distance slices
 
-// Integration steps. Chosen where doubling them changes the reference result by < 0.1 %
-// (measured by AtmosphereReference.StepConvergence in tests/atmosphere_reference_test.cpp).
-#define ATMO_TRANSMITTANCE_STEPS 40
+// Integration steps. Checked against 16x (transmittance) and 4x (in-scattering) the steps in
+// tests/atmosphere_math_test.cpp (Transmittance.StepCountIsConverged: optical depth within
+// 0.1 %; InScattering.StepCountIsConverged: radiance within the tolerance it names). The
+// multiple-scattering counts follow Hillaire (2020): 64 directions, 20 steps.
+#define ATMO_TRANSMITTANCE_STEPS 64
 #define ATMO_MULTISCATTER_STEPS 20
 #define ATMO_MULTISCATTER_DIRS_SQRT 8   // 8 x 8 = 64 directions over the sphere
-#define ATMO_SKYVIEW_STEPS 40
+#define ATMO_SKYVIEW_STEPS 64
 #define ATMO_IRRADIANCE_STEPS 20
 #define ATMO_IRRADIANCE_DIRS_ZENITH 8
 #define ATMO_IRRADIANCE_DIRS_AZIMUTH 16
