@@ -21,7 +21,7 @@ cumulus_add_test(cumulus_request_test SOURCES request_test.cpp LIBS cumulus_rend
 cumulus_add_test(cumulus_atmosphere_math_test SOURCES atmosphere_math_test.cpp LIBS cumulus_atmosphere LABELS unit)
 cumulus_add_test(cumulus_vk_test SOURCES vk_test.cpp gpu_fixture.cpp LIBS cumulus_vk LABELS gpu)
 cumulus_add_test(cumulus_atmosphere_gpu_test SOURCES atmosphere_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_atmosphere LABELS gpu)
-cumulus_add_test(cumulus_golden_test SOURCES golden_test.cpp gpu_fixture.cpp LIBS cumulus_renderer LABELS gpu golden)
+cumulus_add_test(cumulus_golden_test SOURCES golden_test.cpp gpu_fixture.cpp LIBS cumulus_renderer LABELS golden)
 cumulus_add_test(cumulus_cli_test SOURCES cli_test.cpp LIBS cumulus_image cumulus_common LABELS cli)
 target_compile_definitions(cumulus_cli_test PRIVATE CUMULUS_CLI_PATH="$<TARGET_FILE:cumulus>")
 add_dependencies(cumulus_cli_test cumulus)

@@ -1,0 +1,184 @@
+// Golden images of the sky: the renderer's float output for fixed scenes, compared by metric
+// with goldens in tests/golden/. CUMULUS_UPDATE_GOLDENS=1 rewrites the goldens instead; on a
+// failure the actual image and the difference are written to the test output directory.
+// Each scene also has physical checks that hold whatever the golden says.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "common/files.hpp"
+#include "core/renderer.hpp"
+#include "gpu_fixture.hpp"
+#include "image/exr.hpp"
+#include "image/metrics.hpp"
+
+namespace cumulus {
+namespace {
+
+constexpr int kWidth = 160, kHeight = 90;
+// Radiance above this is clamped in both images before comparing: only the 1-2 pixels of the
+// solar disk (~2e4) exceed it, and whether a pixel straddling the disk's edge counts as inside
+// may differ on other devices; the sky itself peaks near 1.
+constexpr float kCompareClamp = 4.0f;
+// lavapipe reproduces its goldens bit for bit (run to run, same build). Another conforming
+// float device differs from the exact result by about what lavapipe does, which
+// atmosphere_gpu_test bounds at ~2e-4 worst per texel (far less as an RMS); 5e-4 relative RMSE
+// admits that, and still catches a 1 % change of the aerosol density (1.0e-3, checked by
+// GoldenSky.ToleranceDetectsSmallModelChanges).
+constexpr double kGoldenRelativeRmse = 5e-4;
+
+std::filesystem::path sceneDir() { return std::filesystem::path(CUMULUS_GOLDEN_DIR).parent_path() / "scenes"; }
+
+Renderer& renderer() {
+  static std::unique_ptr<Renderer> r = [] {
+    RendererOptions o;
+    o.vulkan = test::validatedOptions();
+    o.useCache = false;  // goldens never depend on what a cache holds
+    auto made = Renderer::create(o);
+    if (!made) {
+      std::fprintf(stderr, "cannot create the renderer: %s\n", made.error().message.c_str());
+      std::abort();
+    }
+    return std::move(made).value();
+  }();
+  return *r;
+}
+
+RenderRequest loadScene(const std::string& name) {
+  auto text = readFileText(sceneDir() / (name + ".json"));
+  EXPECT_TRUE(text.ok()) << name;
+  ParseOutcome parsed = parseRequest(text.ok() ? *text : std::string("{}"));
+  EXPECT_TRUE(parsed.ok()) << parsed.describe();
+  parsed.request.output.width = kWidth;
+  parsed.request.output.height = kHeight;
+  return parsed.request;
+}
+
+image::FloatImage render(const RenderRequest& request) {
+  auto out = renderer().render(request);
+  EXPECT_TRUE(out.ok()) << (out.ok() ? "" : out.error().message);
+  test::expectNoValidationMessages(renderer().context());
+  return out.ok() ? out->image : image::FloatImage();
+}
+
+image::FloatImage clamped(image::FloatImage img) {
+  for (float& v : img.rgba) v = std::min(v, kCompareClamp);
+  return img;
+}
+
+glm::dvec3 at(const image::FloatImage& img, int x, int y) {
+  const float* p = img.pixel(x, y);
+  return {p[0], p[1], p[2]};
+}
+
+double luminance(const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
+
+void checkGolden(const std::string& name, const image::FloatImage& actual) {
+  const auto golden = std::filesystem::path(CUMULUS_GOLDEN_DIR) / (name + ".exr");
+  const char* update = std::getenv("CUMULUS_UPDATE_GOLDENS");
+  if (update && std::string(update) == "1") {
+    ASSERT_TRUE(image::writeExr(golden, actual, image::ExrPixelType::Float, {{"cumulus:golden", name}}).ok());
+    std::printf("updated golden %s\n", golden.string().c_str());
+    return;
+  }
+  auto expected = image::readExr(golden);
+  ASSERT_TRUE(expected.ok()) << "missing golden " << golden << " (run with CUMULUS_UPDATE_GOLDENS=1 to create it): "
+                             << expected.error().message;
+  auto m = image::compare(clamped(actual), clamped(*expected));
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  std::printf("%s: relative RMSE %.3g, PSNR %.1f dB, max error %.3g\n", name.c_str(), m->relativeRmse, m->psnr_db,
+              m->maxAbsError);
+  if (m->relativeRmse > kGoldenRelativeRmse) {
+    const std::filesystem::path out(CUMULUS_TEST_OUT_DIR);
+    (void)image::writeExr(out / (name + ".actual.exr"), actual, image::ExrPixelType::Float, {});
+    (void)image::writeExr(out / (name + ".diff.exr"), image::diffImage(clamped(actual), clamped(*expected)),
+                          image::ExrPixelType::Float, {});
+    ADD_FAILURE() << name << " differs from its golden: relative RMSE " << m->relativeRmse << " > "
+                  << kGoldenRelativeRmse << "; actual and diff written to " << out;
+  }
+}
+
+// The view direction's pixel for a compass direction, when it is in view (test helper).
+struct Pixel { int x, y; };
+
+TEST(GoldenSky, DefaultScene) {
+  const RenderRequest req = loadScene("default");
+  const image::FloatImage img = render(req);
+  ASSERT_FALSE(img.empty());
+  checkGolden("default", img);
+  // Blue zenith-ward sky: blue > green > red at the top of the frame, away from the sun.
+  const glm::dvec3 top = at(img, 10, 2);
+  EXPECT_GT(top.z, top.y);
+  EXPECT_GT(top.y, top.x);
+  // Brighter and whiter towards the sun (30 degrees right of the view, at the top edge).
+  const glm::dvec3 towardSun = at(img, 110, 2), away = at(img, 10, 2);
+  EXPECT_GT(luminance(towardSun), 1.2 * luminance(away));
+  EXPECT_GT(towardSun.x / towardSun.z, away.x / away.z);
+  for (float v : img.rgba) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f);
+}
+
+TEST(GoldenSky, Noon) {
+  const image::FloatImage img = render(loadScene("noon"));
+  ASSERT_FALSE(img.empty());
+  checkGolden("noon", img);
+  const glm::dvec3 top = at(img, kWidth / 2, 0);
+  EXPECT_GT(top.z, 1.5 * top.x) << "a deep blue high sky at noon";
+}
+
+TEST(GoldenSky, LowSun) {
+  const image::FloatImage img = render(loadScene("low_sun"));
+  ASSERT_FALSE(img.empty());
+  checkGolden("low_sun", img);
+}
+
+TEST(GoldenSky, Sunset) {
+  const image::FloatImage img = render(loadScene("sunset"));
+  ASSERT_FALSE(img.empty());
+  checkGolden("sunset", img);
+}
+
+TEST(GoldenSky, ReddensAsTheSunNearsTheHorizon) {
+  // The sky just above the horizon, towards the sun, for a falling sun: its red/blue ratio grows.
+  RenderRequest req = loadScene("default");
+  req.camera.heading_deg = 265.0;
+  req.camera.pitch_deg = 0.0;
+  req.sun.azimuth_deg = 265.0;
+  double previous = 0.0;
+  for (double elevation : {45.0, 20.0, 8.0, 2.0}) {
+    req.sun.elevation_deg = elevation;
+    const image::FloatImage img = render(req);
+    ASSERT_FALSE(img.empty());
+    const glm::dvec3 nearHorizon = at(img, kWidth / 2 + 20, kHeight / 2 - 4);  // beside the sun, above the horizon
+    const double ratio = nearHorizon.x / nearHorizon.z;
+    EXPECT_GT(ratio, previous) << "sun at " << elevation << " degrees";
+    previous = ratio;
+  }
+  EXPECT_GT(previous, 1.0) << "with the sun 2 degrees up the horizon sky is redder than blue";
+}
+
+TEST(GoldenSky, ToleranceDetectsSmallModelChanges) {
+  // The golden tolerance must be tight enough to see a 1 % change of the aerosol density.
+  RenderRequest req = loadScene("default");
+  const image::FloatImage base = render(req);
+  req.atmosphere.mieDensityScale = 1.01;
+  const image::FloatImage changed = render(req);
+  auto m = image::compare(clamped(changed), clamped(base));
+  ASSERT_TRUE(m.ok());
+  std::printf("a 1 %% Mie density change moves the default scene by %.3g relative RMSE\n", m->relativeRmse);
+  EXPECT_GT(m->relativeRmse, kGoldenRelativeRmse);
+}
+
+TEST(GoldenSky, SameRequestSameBytes) {
+  const RenderRequest req = loadScene("low_sun");
+  const image::FloatImage a = render(req), b = render(req);
+  ASSERT_EQ(a.rgba.size(), b.rgba.size());
+  EXPECT_EQ(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)), 0);
+  auto ea = image::encodeExr(a, image::ExrPixelType::Float, outputAttributes(req));
+  auto eb = image::encodeExr(b, image::ExrPixelType::Float, outputAttributes(req));
+  ASSERT_TRUE(ea.ok() && eb.ok());
+  EXPECT_EQ(*ea, *eb);
+}
+
+}  // namespace
+}  // namespace cumulus

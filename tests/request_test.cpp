@@ -340,7 +340,7 @@ TEST(CanonicalJson, OrderAndExplicitDefaultsDoNotMatter) {
 TEST(CanonicalJson, NegativeZeroIsTheSameRequestAsZero) {
   // -0.0 and 0 are the same angle and render the same image, so they must give the same
   // canonical text (it feeds cache keys and ETags).
-  const ParseOutcome neg = parseText(R"({"camera":{"roll_deg":-0.0,"position_m":[-0.0,2,-0.0]},"sun":{"azimuth_deg":-0.0}})");
+  const ParseOutcome neg = parseText(R"({"camera":{"roll_deg":-0.0,"heading_deg":-0.0,"position_m":[-0.0,2,-0.0]}})");
   ASSERT_TRUE(neg.ok()) << describeAll(neg);
   EXPECT_EQ(canonicalText(neg.request), canonicalText(RenderRequest{}));
 }

@@ -1,5 +1,6 @@
 #include "core/request.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -25,14 +26,17 @@ FieldSpec num(std::string name, std::string description, double lo, double hi, R
   f.minimum = lo;
   f.maximum = hi;
   f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
-  f.set = [ref](RenderRequest& r, const json& v) { ref(r) = v.get<double>(); };
+  // + 0.0 turns -0 into +0, so that 0 and -0 give the same canonical request.
+  f.set = [ref](RenderRequest& r, const json& v) { ref(r) = v.get<double>() + 0.0; };
   return f;
 }
 
 template <class Ref>
-FieldSpec integer(std::string name, std::string description, double lo, double hi, Ref ref) {
+FieldSpec integer(std::string name, std::string description, double lo, double hi, Ref ref,
+                  std::vector<int64_t> allowed = {}) {
   FieldSpec f = num(std::move(name), std::move(description), lo, hi, ref);
   f.kind = FieldKind::Integer;
+  f.allowedIntegers = std::move(allowed);
   f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
   f.set = [ref](RenderRequest& r, const json& v) { ref(r) = int(v.get<int64_t>()); };
   return f;
@@ -74,7 +78,7 @@ FieldSpec vec3(std::string name, std::string description, double lo, double hi, 
     return ojson::array({v.x, v.y, v.z});
   };
   f.set = [ref](RenderRequest& r, const json& v) {
-    ref(r) = glm::dvec3(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+    ref(r) = glm::dvec3(v[0].get<double>() + 0.0, v[1].get<double>() + 0.0, v[2].get<double>() + 0.0);
   };
   return f;
 }
@@ -128,7 +132,7 @@ std::vector<SectionSpec> buildSchema() {
                    choice("format", "Which files: linear OpenEXR, tone-mapped PNG, or both.", {"exr", "png", "both"},
                           REF(output.format)),
                    choice("exr_pixel", "EXR channel type.", {"float", "half"}, REF(output.exr_pixel)),
-                   integer("png_bits", "PNG bits per channel (8 or 16).", 8, 16, REF(output.png_bits)),
+                   integer("png_bits", "PNG bits per channel (8 or 16).", 8, 16, REF(output.png_bits), {8, 16}),
                    num("exposure_ev", "PNG exposure: linear radiance is multiplied by 2^exposure_ev before the tone curve.",
                        -20.0, 20.0, REF(output.exposure_ev)),
                    choice("tone_curve", "PNG tone curve: filmic (ACES fit) or linear clamp.", {"filmic", "linear"},
@@ -141,7 +145,12 @@ std::vector<SectionSpec> buildSchema() {
 std::string kindName(const FieldSpec& f) {
   switch (f.kind) {
     case FieldKind::Number: return "a number in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
-    case FieldKind::Integer: return "an integer in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
+    case FieldKind::Integer: {
+      if (f.allowedIntegers.empty()) return "an integer in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
+      std::string s = "one of";
+      for (size_t i = 0; i < f.allowedIntegers.size(); ++i) s += (i ? ", " : " ") + std::to_string(f.allowedIntegers[i]);
+      return s;
+    }
     case FieldKind::Boolean: return "true or false";
     case FieldKind::Vec3: return "an array of 3 numbers in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
     case FieldKind::String: {
@@ -167,7 +176,11 @@ std::string check(const FieldSpec& f, const json& v) {
       return finiteInRange(v, f.minimum, f.maximum) ? "" : rule;
     case FieldKind::Integer:
       if (!v.is_number_integer() && !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>())) return rule;
-      return finiteInRange(v, f.minimum, f.maximum) ? "" : rule;
+      if (!finiteInRange(v, f.minimum, f.maximum)) return rule;
+      if (!f.allowedIntegers.empty() &&
+          std::find(f.allowedIntegers.begin(), f.allowedIntegers.end(), int64_t(v.get<double>())) == f.allowedIntegers.end())
+        return rule;
+      return "";
     case FieldKind::Boolean:
       return v.is_boolean() ? "" : rule;
     case FieldKind::String:
@@ -193,7 +206,6 @@ void crossChecks(const RenderRequest& r, std::vector<FieldError>& errors) {
   if (altitude_m < 0.1 || altitude_m > maxAltitude_m)
     errors.push_back({"camera.position_m", "must put the camera between 0.1 m above the ground and " + fmt(maxAltitude_m) +
                                                " m (0.9 x atmosphere_height_m); it is at " + fmt(altitude_m) + " m"});
-  if (r.output.png_bits != 8 && r.output.png_bits != 16) errors.push_back({"output.png_bits", "must be 8 or 16"});
 }
 
 }  // namespace
@@ -218,9 +230,15 @@ ParseOutcome parseRequest(const std::string& text) {
   } catch (const json::parse_error& e) {
     out.syntaxError = "malformed JSON at byte " + std::to_string(e.byte) + ": " + e.what();
     return out;
+  } catch (const json::exception& e) {
+    // e.g. out_of_range for 1e400, which overflows a double.
+    out.syntaxError = std::string("malformed JSON: ") + e.what();
+    return out;
   }
   return parseRequest(body);
 }
+
+ParseOutcome parseRequest(const char* text) { return parseRequest(std::string(text)); }
 
 ParseOutcome parseRequest(const json& body) {
   ParseOutcome out;
@@ -285,7 +303,12 @@ ojson requestJsonSchema() {
       ojson p = {{"description", f.description}, {"default", f.get(defaults)}};
       switch (f.kind) {
         case FieldKind::Number: p["type"] = "number"; p["minimum"] = f.minimum; p["maximum"] = f.maximum; break;
-        case FieldKind::Integer: p["type"] = "integer"; p["minimum"] = f.minimum; p["maximum"] = f.maximum; break;
+        case FieldKind::Integer:
+          p["type"] = "integer";
+          p["minimum"] = f.minimum;
+          p["maximum"] = f.maximum;
+          if (!f.allowedIntegers.empty()) p["enum"] = f.allowedIntegers;
+          break;
         case FieldKind::Boolean: p["type"] = "boolean"; break;
         case FieldKind::String: p["type"] = "string"; p["enum"] = f.choices; break;
         case FieldKind::Vec3:

@@ -59,6 +59,7 @@ struct ParseOutcome {
   std::string describe() const;  // all errors, one per line
 };
 ParseOutcome parseRequest(const std::string& text);
+ParseOutcome parseRequest(const char* text);  // a literal converts equally well to string and json
 ParseOutcome parseRequest(const nlohmann::json& body);
 
 // Every field with its value, keys in schema order: the same request always gives the same
@@ -74,6 +75,7 @@ struct FieldSpec {
   std::string description;
   double minimum = 0.0, maximum = 0.0;  // inclusive; Number, Integer, Vec3 (per component)
   std::vector<std::string> choices;     // String: allowed values
+  std::vector<int64_t> allowedIntegers; // Integer: allowed values (empty: the whole range)
   std::function<nlohmann::ordered_json(const RenderRequest&)> get;
   std::function<void(RenderRequest&, const nlohmann::json&)> set;  // value already validated
 };

@@ -261,6 +261,18 @@ int cmdLutDump(const Options& o) {
   const std::string name = o.positional[1];
   auto outPath = o.get("--output");
   if (!outPath) return usageError("lut dump needs -o FILE.exr");
+  using atmosphere::Atmosphere;
+  using Getter = const vk::Image& (Atmosphere::*)() const;
+  static const std::map<std::string, std::pair<Getter, std::string>> kTables = {
+      {"transmittance", {&Atmosphere::transmittance, "x: view zenith cosine mu (Bruneton mapping), y: radius (sqrt mapping)"}},
+      {"multiscatter", {&Atmosphere::multiscatter, "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; per unit sun irradiance"}},
+      {"irradiance", {&Atmosphere::irradiance, "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; W m^-2 nm^-1"}},
+      {"skyview", {&Atmosphere::skyView, "x: azimuth from the sun 0..pi, y: zenith (row 0 = nadir, horizon between the halves)"}},
+      {"aerial-inscatter", {&Atmosphere::aerialInscatter, "slices tiled left to right: x,y screen cells, slice k at (k+1)/D of the max distance"}},
+      {"aerial-transmittance", {&Atmosphere::aerialTransmittance, "slices tiled left to right, as aerial-inscatter"}},
+  };
+  auto it = kTables.find(name);
+  if (it == kTables.end()) return usageError("unknown LUT '" + name + "'");
   auto request = loadRequest(o.get("--scene"));
   if (!request) return fail(request.error());
   auto renderer = Renderer::create(rendererOptions(o));
@@ -271,21 +283,10 @@ int cmdLutDump(const Options& o) {
   request->output.height = std::min(request->output.height, 36);
   if (auto r = (*renderer)->render(*request); !r) return fail(r.error());
   auto& ctx = (*renderer)->context();
-  const bool aerial = name == "aerial-inscatter" || name == "aerial-transmittance";
-  if (aerial) {
+  if (name.rfind("aerial", 0) == 0) {
     if (auto s = ctx.submitAndWait([&](VkCommandBuffer cmd) { atm.recordAerial(cmd, nullptr); }); !s) return fail(s.error());
   }
-  const std::map<std::string, std::pair<const vk::Image*, std::string>> tables = {
-      {"transmittance", {&atm.transmittance(), "x: view zenith cosine mu (Bruneton mapping), y: radius (sqrt mapping)"}},
-      {"multiscatter", {&atm.multiscatter(), "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; per unit sun irradiance"}},
-      {"irradiance", {&atm.irradiance(), "x: sun zenith cosine in [-1,1], y: altitude in [0, top]; W m^-2 nm^-1"}},
-      {"skyview", {&atm.skyView(), "x: azimuth from the sun 0..pi, y: zenith (row 0 = nadir, horizon between the halves)"}},
-      {"aerial-inscatter", {&atm.aerialInscatter(), "slices tiled left to right: x,y screen cells, slice k at (k+1)/D of the max distance"}},
-      {"aerial-transmittance", {&atm.aerialTransmittance(), "slices tiled left to right, as aerial-inscatter"}},
-  };
-  auto it = tables.find(name);
-  if (it == tables.end()) return usageError("unknown LUT '" + name + "'");
-  const vk::Image& img = *it->second.first;
+  const vk::Image& img = (atm.*(it->second.first))();
   auto bytes = img.readback(ctx);
   if (!bytes) return fail(bytes.error());
   const auto e = img.extent();
