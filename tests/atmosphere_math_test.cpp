@@ -256,6 +256,37 @@ TEST(SkyIrradiance, PositiveBelowSunAndBoundedByTheSun) {
   EXPECT_GT(noon.z, noon.x);
 }
 
+TEST(LightAtPoint, TableLookupsMatchDirectIntegration) {
+  // What the clouds will be lit by, at points between texel centres: the table lookups agree
+  // with integrating directly at that exact point, to the tables' interpolation error.
+  const gpu::AtmosphereParams g = toGpu(AtmosphereSettings{});
+  const AtmosphereParams atm = widen(g);
+  const LutSizes sizes;  // reference sizes: this is the accuracy the renderer gets
+  const PrecomputedTables t = computePrecomputed(g, sizes);
+  BoundTables b;
+  b.transmittance = &t.transmittance;
+  b.multiscatter = &t.multiscatter;
+  b.irradiance = &t.irradiance;
+  TableScope scope(b);
+  // Bilinear interpolation of the tables at reference size plus the quadrature error of the
+  // irradiance table's 24 x 24 nodes (~0.5 %, see skyIrradianceDirect): within 1.5 %.
+  constexpr double kInterpolationTolerance = 1.5e-2;
+  for (double altitude : {1500.0, 4321.0})
+    for (double elevation : {63.0, 21.0, 4.0}) {
+      const Vec3 sun = Vec3(directionFromAzimuthElevation(30.0, elevation));
+      const Vec3 world(0.0, altitude, 0.0);
+      const PointLight light = lightAtPoint(atm, world, sun);
+      const double r = atm.bottomRadius_m + altitude, muSun = sun.y;
+      const Vec3 directT = computeTransmittanceToTop(atm, r, muSun, 4 * ATMO_TRANSMITTANCE_STEPS);
+      // The same integral at exactly this point, with twice the nodes per axis.
+      const Vec3 direct = skyIrradianceDirect(atm, r, muSun, 2 * ATMO_IRRADIANCE_DIRS);
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(light.sunTransmittance[c] / directT[c], 1.0, kInterpolationTolerance) << altitude << " " << elevation;
+        EXPECT_NEAR(light.skyIrradiance[c] / direct[c], 1.0, kInterpolationTolerance) << altitude << " " << elevation;
+      }
+    }
+}
+
 TEST(Camera, BasisFollowsTheConventions) {
   const CameraBasis north = cameraBasis(0.0, 0.0, 0.0);
   EXPECT_NEAR(north.forward.z, -1.0, 1e-12);

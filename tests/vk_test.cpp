@@ -108,6 +108,21 @@ TEST_F(GpuTest, Image2DUploadDispatchReadbackIsExact) {
     }
 }
 
+TEST_F(GpuTest, BufferRoundTripsThroughTheDevice) {
+  for (auto memory : {vk::Buffer::Memory::DeviceLocal, vk::Buffer::Memory::HostVisible}) {
+    auto buf = vk::Buffer::create(gpu(), 1000, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, memory);
+    ASSERT_TRUE(buf.ok());
+    std::vector<uint8_t> bytes(1000);
+    for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = uint8_t(i * 7 + 3);
+    ASSERT_TRUE(buf->upload(gpu(), bytes.data(), 600).ok());
+    ASSERT_TRUE(buf->upload(gpu(), bytes.data() + 600, 400, 600).ok());
+    auto back = buf->readback(gpu());
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, bytes);
+    EXPECT_FALSE(buf->upload(gpu(), bytes.data(), 1000, 1).ok()) << "an upload past the end must be refused";
+  }
+}
+
 TEST_F(GpuTest, Image3DRoundTripIsExact) {
   auto& ctx = gpu();
   auto img = vk::Image::create(ctx, {5, 4, 3}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT, true);

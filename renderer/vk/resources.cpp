@@ -98,6 +98,27 @@ Status Buffer::upload(Context& ctx, const void* data, VkDeviceSize size, VkDevic
   });
 }
 
+Result<std::vector<uint8_t>> Buffer::readback(Context& ctx) const {
+  const Buffer* source = this;
+  Buffer staging;
+  if (!mapped_) {
+    CUMULUS_ASSIGN(staging, Buffer::create(ctx, size_, VK_BUFFER_USAGE_TRANSFER_DST_BIT, Memory::HostVisible));
+    source = &staging;
+  }
+  // Even a host-visible buffer needs a host-read barrier after the device's writes.
+  CUMULUS_TRY(ctx.submitAndWait([&](VkCommandBuffer cmd) {
+    if (source != this) {
+      fullBarrier(cmd);
+      VkBufferCopy region{0, 0, size_};
+      vkCmdCopyBuffer(cmd, buffer_.get(), staging.get(), 1, &region);
+    }
+    barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
+            VK_ACCESS_2_HOST_READ_BIT);
+  }));
+  const auto* p = static_cast<const uint8_t*>(source->mapped());
+  return std::vector<uint8_t>(p, p + size_);
+}
+
 uint32_t Image::bytesPerTexel() const {
   switch (format_) {
     case VK_FORMAT_R32G32B32A32_SFLOAT: return 16;

@@ -27,6 +27,8 @@ class Buffer {
 
   // Copies `bytes` into the buffer (through a staging buffer when it is device-local).
   Status upload(Context& ctx, const void* data, VkDeviceSize size, VkDeviceSize offset = 0);
+  // The whole buffer's contents, after all submitted work (through a staging buffer when device-local).
+  Result<std::vector<uint8_t>> readback(Context& ctx) const;
 
  private:
   VkDevice device_ = VK_NULL_HANDLE;

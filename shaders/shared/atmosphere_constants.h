@@ -24,8 +24,7 @@
 #define ATMO_MULTISCATTER_DIRS_SQRT 8   // 8 x 8 = 64 directions over the sphere
 #define ATMO_SKYVIEW_STEPS 64
 #define ATMO_IRRADIANCE_STEPS 20
-#define ATMO_IRRADIANCE_DIRS_ZENITH 8
-#define ATMO_IRRADIANCE_DIRS_AZIMUTH 16
+#define ATMO_IRRADIANCE_DIRS 24   // 24 x 24 nodes around the sun, ~60 % above the horizon
 #define ATMO_AERIAL_SUBSTEPS 2
 
 // Descriptor bindings (set 0) of the atmosphere passes.
