@@ -1,5 +1,6 @@
 add_subdirectory(common)
 add_subdirectory(vk)
 add_subdirectory(image)
+add_subdirectory(lut)
 add_subdirectory(atmosphere)
 add_subdirectory(core)

@@ -1,9 +1,9 @@
 #include "atmosphere/reference.hpp"
 
 #include <cstring>
-#include <thread>
 
 #include "atmosphere/reference_lib.hpp"
+#include "common/parallel.hpp"
 
 namespace cumulus::atmosphere::ref {
 
@@ -52,14 +52,10 @@ namespace {
 // Runs fn(y) for every row on all cores; each worker installs the same tables.
 template <class Fn>
 void forRows(int rows, const BoundTables& bound, Fn fn) {
-  unsigned n = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> workers;
-  for (unsigned w = 0; w < n; ++w)
-    workers.emplace_back([&, w] {
-      TableScope scope(bound);
-      for (int y = int(w); y < rows; y += int(n)) fn(y);
-    });
-  for (auto& t : workers) t.join();
+  parallelFor(rows, [&](int y) {
+    TableScope scope(bound);
+    fn(y);
+  });
 }
 }  // namespace
 

@@ -21,6 +21,16 @@ Result<atmosphere::PrecomputeReport> Renderer::precompute(const atmosphere::Atmo
   return atmosphere_->prepare(atmosphere::toGpu(settings), cache());
 }
 
+Result<const lut::CloudLutTables*> Renderer::cloudLuts(lut::CloudLutReport* report) {
+  if (!cloudLuts_) {
+    CUMULUS_ASSIGN(auto tables, lut::loadOrComputeCloudLuts(cloudLutSettings_, cache(), report));
+    cloudLuts_ = std::move(tables);
+  } else if (report) {
+    *report = {};
+  }
+  return &*cloudLuts_;
+}
+
 atmosphere::gpu::SkyFrameParams Renderer::frameParams(const RenderRequest& request) {
   const auto& cam = request.camera;
   const CameraBasis basis = cameraBasis(cam.heading_deg, cam.pitch_deg, cam.roll_deg);

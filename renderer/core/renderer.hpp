@@ -9,6 +9,7 @@
 #include "common/blob_cache.hpp"
 #include "core/request.hpp"
 #include "image/image.hpp"
+#include "lut/cloud_luts.hpp"
 #include "vk/context.hpp"
 #include "vk/timer.hpp"
 
@@ -36,6 +37,10 @@ class Renderer {
   // Fills the cache (and memory) with the precomputed tables of `settings`.
   Result<atmosphere::PrecomputeReport> precompute(const atmosphere::AtmosphereSettings& settings);
 
+  // The reference particle's tables (loaded from the cache or computed on first use; the
+  // cloud frame of issue #4 will be their first consumer).
+  Result<const lut::CloudLutTables*> cloudLuts(lut::CloudLutReport* report = nullptr);
+
   vk::Context& context() { return *ctx_; }
   atmosphere::Atmosphere& atmosphere() { return *atmosphere_; }
   const BlobCache* cache() const { return cache_ ? &*cache_ : nullptr; }
@@ -48,6 +53,8 @@ class Renderer {
   std::unique_ptr<vk::Context> ctx_;
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;
+  lut::CloudLutSettings cloudLutSettings_;
+  std::optional<lut::CloudLutTables> cloudLuts_;
   vk::Image target_;
   vk::GpuTimer timer_;
 };

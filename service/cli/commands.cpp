@@ -14,6 +14,7 @@
 #include "core/version.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
+#include "shared/cloud_lut_constants.h"
 
 namespace cumulus::cli {
 namespace {
@@ -27,10 +28,13 @@ commands:
       --format exr|png|both    override output.format
       --timings                print each pass's device time
       --repeat N               render N times and print median timings (implies --timings)
-  precompute [SCENE.json]      fill the LUT cache for the scene's atmosphere (default: Earth)
+  precompute [SCENE.json]      fill the LUT cache: the scene's atmosphere (default: Earth) and
+                               the reference particle; prints the time of each table and order
   lut dump NAME -o FILE.exr    write a LUT as an EXR (NAME: transmittance, multiscatter,
-                               irradiance, skyview, aerial-inscatter, aerial-transmittance);
-                               per-frame tables use the default scene or --scene FILE
+                               irradiance, skyview, aerial-inscatter, aerial-transmittance,
+                               optical-depth, single-scattering, multiple-scattering); 4D
+                               tables are tiled in 2D; per-frame tables use the default
+                               scene or --scene FILE
   version                      print the renderer version
 
 common options:
@@ -244,15 +248,93 @@ int cmdPrecompute(const Options& o) {
   if (!request) return fail(request.error());
   auto renderer = Renderer::create(rendererOptions(o));
   if (!renderer) return fail(renderer.error());
+  const std::string dir = (*renderer)->cache()->dir().string();
+  std::printf("LUT cache: %s\n", dir.c_str());
   auto report = (*renderer)->precompute(request->atmosphere);
   if (!report) return fail(report.error());
-  const std::string dir = (*renderer)->cache()->dir().string();
-  if (!report->computed) {
-    std::printf("atmosphere tables already cached in %s (loaded in %.1f ms)\n", dir.c_str(), report->wall_ms);
+  if (report->computed) {
+    std::printf("atmosphere tables: computed in %.1f ms (wall)\n", report->wall_ms);
+    printPasses(report->passes);
+  } else {
+    std::printf("atmosphere tables: already cached (loaded in %.1f ms)\n", report->wall_ms);
+  }
+  lut::CloudLutReport cloud;
+  auto tables = (*renderer)->cloudLuts(&cloud);
+  if (!tables) return fail(tables.error());
+  if (!cloud.computed) {
+    std::printf("reference-particle tables: already cached (loaded in %.1f ms)\n", cloud.wall_ms);
     return kExitOk;
   }
-  std::printf("computed the atmosphere tables in %.1f ms (wall), cached in %s\n", report->wall_ms, dir.c_str());
-  printPasses(report->passes);
+  std::printf("reference-particle tables: computed in %.1f ms (wall, 2 cores)\n", cloud.wall_ms);
+  std::printf("  %-28s %9.1f ms\n", "density volume", cloud.density_ms);
+  std::printf("  %-28s %9.1f ms\n", "optical depth", cloud.opticalDepth_ms);
+  std::printf("  %-28s %9.1f ms\n", "single + multiple scattering", cloud.scattering_ms);
+  for (const auto& level : cloud.scattering.levels) {
+    std::printf("    optical radius %6.2f: %8.1f ms, %zu orders", level.opticalRadius, level.total_ms, level.order_ms.size());
+    if (level.tailRatio > 0) std::printf(" + geometric tail (ratio %.4f)", level.tailRatio);
+    std::printf("\n      per order (from 2):");
+    for (double ms : level.order_ms) std::printf(" %.0f", ms);
+    std::printf(" ms\n");
+  }
+  return kExitOk;
+}
+
+// Lays out a 4D table as a 2D image: tile (i2, i3) at (i2 * n0, i3 * n1), texel (i0, i1) inside.
+template <class Texel>
+image::FloatImage tile4d(glm::ivec4 n, Texel texel) {
+  image::FloatImage out(n.x * n.z, n.y * n.w);
+  for (int i3 = 0; i3 < n.w; ++i3)
+    for (int i2 = 0; i2 < n.z; ++i2)
+      for (int i1 = 0; i1 < n.y; ++i1)
+        for (int i0 = 0; i0 < n.x; ++i0) {
+          const glm::vec3 v = texel(i0, i1, i2, i3);
+          float* d = out.pixel(i2 * n.x + i0, i3 * n.y + i1);
+          d[0] = v.x;
+          d[1] = v.y;
+          d[2] = v.z;
+          d[3] = 1.0f;
+        }
+  return out;
+}
+
+int cmdCloudLutDump(const Options& o, const std::string& name, const std::string& outPath) {
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  auto tables = (*renderer)->cloudLuts();
+  if (!tables) return fail(tables.error());
+  const lut::CloudLutTables& t = **tables;
+  image::FloatImage img;
+  image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:lut", name}};
+  if (name == "optical-depth") {
+    const auto& od = t.opticalDepth;
+    img = tile4d(od.size, [&](int a, int b, int c, int d) {
+      const glm::vec2 v = od.texels[od.index(a, b, c, d)];
+      return glm::vec3(v.x, v.y, 0.0f);
+    });
+    attrs["cumulus:lut_parameterisation"] =
+        "4D (a: start zenith from +Y [0,pi], b: start azimuth [0,2pi), c: ray angle from the inward normal [0,pi/2], "
+        "d: ray azimuth in the tangent frame [0,2pi)), cell-centred; tile (c, d) at (c*na, d*nb); "
+        "R: mean density along the chord, G: fraction of the chord before the first sample denser than " +
+        std::to_string(OD_DENSE_THRESHOLD);
+    attrs["cumulus:lut_size"] = std::to_string(od.size.x) + "x" + std::to_string(od.size.y) + "x" +
+                                std::to_string(od.size.z) + "x" + std::to_string(od.size.w);
+  } else {
+    const auto& sc = t.scattering;
+    const bool single = name == "single-scattering";
+    img = tile4d(sc.size, [&](int a, int b, int c, int d) {
+      const float v = (single ? sc.single : sc.multiple)[sc.index(a, b, c, d)];
+      return glm::vec3(v);
+    });
+    attrs["cumulus:lut_parameterisation"] =
+        "4D (start zenith from the light [0,pi], view azimuth [0,pi], view angle from the inward normal [0,pi/2], "
+        "density level: optical radius 0.25 * 2^level), cell-centred; tile (view zenith, level); radiance per unit "
+        "sun irradiance leaving the start point towards the camera" +
+        std::string(single ? ", without the phase function (applied at run time)" : ", scattering orders >= 2");
+    attrs["cumulus:lut_size"] = std::to_string(sc.size.x) + "x" + std::to_string(sc.size.y) + "x" +
+                                std::to_string(sc.size.z) + "x" + std::to_string(sc.size.w);
+  }
+  if (auto s = image::writeExr(outPath, img, image::ExrPixelType::Float, attrs); !s) return fail(s.error());
+  std::printf("wrote %s (%s)\n", std::filesystem::absolute(outPath).string().c_str(), name.c_str());
   return kExitOk;
 }
 
@@ -271,6 +353,8 @@ int cmdLutDump(const Options& o) {
       {"aerial-inscatter", {&Atmosphere::aerialInscatter, "slices tiled left to right: x,y screen cells, slice k at (k+1)/D of the max distance"}},
       {"aerial-transmittance", {&Atmosphere::aerialTransmittance, "slices tiled left to right, as aerial-inscatter"}},
   };
+  if (name == "optical-depth" || name == "single-scattering" || name == "multiple-scattering")
+    return cmdCloudLutDump(o, name, *outPath);
   auto it = kTables.find(name);
   if (it == kTables.end()) return usageError("unknown LUT '" + name + "'");
   auto request = loadRequest(o.get("--scene"));

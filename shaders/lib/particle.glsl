@@ -1,0 +1,117 @@
+// Reference-particle math shared by the GPU and the CPU (see shared/prelude.h for the rules).
+//
+// Particle frame: the unit sphere, +Y its local vertical (a particle's random rotation about
+// it is an azimuth offset). The optical-depth LUT is indexed by a ray entering the sphere:
+//   a: zenith of the start point from +Y, [0, pi]
+//   b: azimuth of the start point about +Y, [0, 2 pi), periodic (atan(z, x))
+//   c: angle between the ray and the inward normal, [0, pi / 2]
+//   d: azimuth of the ray in the tangent frame (t1, t2) of the start point, [0, 2 pi), periodic
+// with cell-centred texels: coordinate u in [0, 1) of axis n maps to texel u * n - 0.5.
+
+const Real PARTICLE_PI = 3.14159265358979323846;
+
+CUMULUS_FN Vec3 unitSphereDirection(Real zenith, Real azimuth) {
+  Real s = sin(zenith);
+  return Vec3(s * cos(azimuth), cos(zenith), s * sin(azimuth));
+}
+
+// Tangent frame at a point n of the sphere (n not at the poles): t1 along increasing azimuth,
+// t2 = n x t1 along decreasing zenith... both unit, orthogonal to n.
+CUMULUS_FN Vec3 tangentAzimuthal(Vec3 n) {
+  Vec3 t = Vec3(-n.z, 0.0, n.x);
+  Real l = length(t);
+  return l > 1e-9 ? t / l : Vec3(1.0, 0.0, 0.0);
+}
+
+// The ray of an optical-depth LUT coordinate (a, b, c, d in radians). Returns the direction; the
+// start point is unitSphereDirection(a, b).
+CUMULUS_FN Vec3 odRayDirection(Real a, Real b, Real c, Real d) {
+  Vec3 n = unitSphereDirection(a, b);
+  Vec3 t1 = tangentAzimuthal(n);
+  Vec3 t2 = cross(n, t1);
+  return -n * cos(c) + (t1 * cos(d) + t2 * sin(d)) * sin(c);
+}
+
+// LUT angles of a ray entering the unit sphere at `p` (|p| = 1) along unit `dir`.
+CUMULUS_FN Vec4 odAnglesFromRay(Vec3 p, Vec3 dir) {
+  Real a = acos(clamp(p.y, -1.0, 1.0));
+  Real b = atan(p.z, p.x);
+  if (b < 0.0) b += 2.0 * PARTICLE_PI;
+  Vec3 t1 = tangentAzimuthal(p);
+  Vec3 t2 = cross(p, t1);
+  Real c = acos(clamp(-dot(dir, p), 0.0, 1.0));
+  Real d = atan(dot(dir, t2), dot(dir, t1));
+  if (d < 0.0) d += 2.0 * PARTICLE_PI;
+  return Vec4(a, b, c, d);
+}
+
+// Normalised [0, 1) coordinates of LUT angles.
+CUMULUS_FN Vec4 odUnitFromAngles(Vec4 angles) {
+  return Vec4(angles.x / PARTICLE_PI, angles.y / (2.0 * PARTICLE_PI), angles.z / (0.5 * PARTICLE_PI),
+              angles.w / (2.0 * PARTICLE_PI));
+}
+
+// Angles of the centre of texel (i, j, k, l) of a LUT of size n.
+CUMULUS_FN Vec4 odTexelAngles(IVec4 t, IVec4 n) {
+  return Vec4(PARTICLE_PI * (Real(t.x) + 0.5) / Real(n.x), 2.0 * PARTICLE_PI * (Real(t.y) + 0.5) / Real(n.y),
+              0.5 * PARTICLE_PI * (Real(t.z) + 0.5) / Real(n.z), 2.0 * PARTICLE_PI * (Real(t.w) + 0.5) / Real(n.w));
+}
+
+// ---- the 4D -> 3D packing of the optical-depth LUT
+// 3D texel (x, y, z) = (a + n.x * (d % OD_BLOCKS_X), b, c + n.z * (d / OD_BLOCKS_X)). Hardware
+// filtering interpolates a, b and c (a and c clamped half a texel inside their block, b with
+// repeat addressing: it is periodic); d is interpolated by hand between two fetches, wrapping.
+CUMULUS_FN IVec3 odPackedSize(IVec4 n) { return IVec3(n.x * OD_BLOCKS_X, n.y, n.z * (n.w / OD_BLOCKS_X)); }
+
+CUMULUS_FN IVec3 odPackedTexel(IVec4 t, IVec4 n) {
+  return IVec3(t.x + n.x * (t.w % OD_BLOCKS_X), t.y, t.z + n.z * (t.w / OD_BLOCKS_X));
+}
+
+struct PackedLookup {
+  Vec3 uvw0;    // normalised 3D texture coordinate of the first fetch
+  Vec3 uvw1;    // of the second
+  Real weight;  // of the second fetch
+};
+
+CUMULUS_FN PackedLookup odPackedLookup(Vec4 unit, IVec4 n) {
+  Real td = unit.w * Real(n.w) - 0.5;
+  Real d0 = floor(td);
+  int i0 = int(d0);
+  int i1 = i0 + 1;
+  if (i0 < 0) i0 += n.w;
+  if (i1 >= n.w) i1 -= n.w;
+  Real ta = clamp(unit.x * Real(n.x), 0.5, Real(n.x) - 0.5);
+  Real tc = clamp(unit.z * Real(n.z), 0.5, Real(n.z) - 0.5);
+  IVec3 size = odPackedSize(n);
+  PackedLookup l;
+  l.uvw0 = Vec3((Real(n.x * (i0 % OD_BLOCKS_X)) + ta) / Real(size.x), unit.y,
+                (Real(n.z * (i0 / OD_BLOCKS_X)) + tc) / Real(size.z));
+  l.uvw1 = Vec3((Real(n.x * (i1 % OD_BLOCKS_X)) + ta) / Real(size.x), unit.y,
+                (Real(n.z * (i1 / OD_BLOCKS_X)) + tc) / Real(size.z));
+  l.weight = td - d0;
+  return l;
+}
+
+// ---- phase functions (normalised over the sphere)
+CUMULUS_FN Real henyeyGreenstein(Real g, Real cosTheta) {
+  Real d = max(1.0 + g * g - 2.0 * g * cosTheta, 1e-9);
+  return (1.0 - g * g) / (4.0 * PARTICLE_PI * d * sqrt(d));
+}
+
+CUMULUS_FN Real cornetteShanks(Real g, Real cosTheta) {
+  Real k = 3.0 / (8.0 * PARTICLE_PI) * (1.0 - g * g) / (2.0 + g * g);
+  Real d = max(1.0 + g * g - 2.0 * g * cosTheta, 1e-9);
+  return k * (1.0 + cosTheta * cosTheta) / (d * sqrt(d));
+}
+
+// ---- ray and sphere
+// Distances (near, far) where the ray o + t d (unit d) crosses the sphere of radius R at the
+// origin; near > far when it misses.
+CUMULUS_FN Vec2 raySphere(Vec3 o, Vec3 d, Real R) {
+  Real b = dot(o, d);
+  Real c = dot(o, o) - R * R;
+  Real disc = b * b - c;
+  if (disc < 0.0) return Vec2(1.0, -1.0);
+  Real q = sqrt(disc);
+  return Vec2(-b - q, -b + q);
+}

@@ -1,0 +1,27 @@
+// Reference-particle LUT sizes and parameters, shared by GLSL and C++.
+#ifndef CUMULUS_SHARED_CLOUD_LUT_CONSTANTS_H
+#define CUMULUS_SHARED_CLOUD_LUT_CONSTANTS_H
+
+// Optical-depth LUT (4D): start point zenith x start azimuth x direction zenith x direction azimuth.
+#define OD_START_ZENITH 32
+#define OD_START_AZIMUTH 64
+#define OD_DIR_ZENITH 32
+#define OD_DIR_AZIMUTH 64
+#define OD_SAMPLES 64             // density samples along each chord
+#define OD_DENSE_THRESHOLD 0.05   // "dense": density above this (of the particle's 0..1 range)
+// The 3D texture holds the d axis as blocks of (a, c) slices, OD_BLOCKS_X of them side by side
+// along x and the rest stacked along z: 256 x 64 x 256 at reference size, within the 256
+// texels per 3D dimension that every Vulkan device supports.
+#define OD_BLOCKS_X 8
+
+// Density volume of the reference particle, sampled by the optical-depth precompute.
+#define PARTICLE_VOLUME_SIZE 64
+
+// Scattering LUTs (4D): start zenith relative to the light x view azimuth x view zenith x density.
+#define SCAT_START_ZENITH 32
+#define SCAT_VIEW_AZIMUTH 64
+#define SCAT_VIEW_ZENITH 16
+#define SCAT_DENSITY 8
+#define SCAT_MIN_OPTICAL_RADIUS 0.25   // sigma_t R of the first density level; each level doubles it
+
+#endif
