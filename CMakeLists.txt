@@ -31,8 +31,10 @@ target_compile_options(cumulus_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsha
   -Wno-missing-field-initializers
   $<$<BOOL:${CUMULUS_WERROR}>:-Werror>)
 if(CUMULUS_SANITIZE)
+  # GCC 12 under the sanitizers reports false maybe-uninitialized / stringop-overflow warnings
+  # inside libstdc++ (std::regex, vector::resize); they stay warnings there.
   target_compile_options(cumulus_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
-    -fno-sanitize-recover=undefined)
+    -fno-sanitize-recover=undefined -Wno-error=maybe-uninitialized -Wno-error=stringop-overflow)
   target_link_options(cumulus_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 

@@ -12,6 +12,8 @@ set(CUMULUS_SHADER_SOURCES
   atmosphere/sky.frag
   test/fill.comp
   test/spin.comp
+  lut/lookup_test.comp
+  lut/particle.comp
 )
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spv)

@@ -462,7 +462,7 @@ TEST(BlobCache, TruncatedHeaderIsCorrupt) {
 }
 
 TEST(BlobCache, TruncatedPayloadIsCorrupt) {
-  expectCorruptAfter([](std::vector<uint8_t>& f) { f.resize(f.size() - 1); }, "last payload byte cut");
+  expectCorruptAfter([](std::vector<uint8_t>& f) { ASSERT_FALSE(f.empty()); f.pop_back(); }, "last payload byte cut");
 }
 
 TEST(BlobCache, EmptyFileIsCorrupt) {

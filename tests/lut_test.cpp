@@ -382,6 +382,58 @@ TEST(MultipleScattering, MatchesMonteCarloPathTracer) {
   EXPECT_EQ(checked, 8);
 }
 
+TEST(MultipleScattering, TailExtrapolationMatchesBruteForce) {
+  // The saving: 18 orders and a geometric tail instead of every order until negligible. At a
+  // coarse discretisation (the tail is a property of the order series, not of the grid), for
+  // thick spheres where the series converges slowest (ratio ~0.9-0.95): worst texel error.
+  ScatteringSettings s;
+  s.lutSize = {8, 16, 8, 2};
+  s.minOpticalRadius = 8.0;  // optical radii 8 and 16
+  s.fieldRadius = 10;
+  s.fieldZenith = 12;
+  s.dirZenith = 12;
+  s.dirAzimuth = 12;
+  s.transportSteps = 16;
+  ScatteringSettings brute = s, truncated = s;
+  brute.maxOrders = 1000;  // stops by itself once an order carries < 1e-5 of the total
+  brute.extrapolateTail = false;
+  truncated.extrapolateTail = false;
+  const ScatteringLuts a = computeScattering(s), b = computeScattering(brute), c = computeScattering(truncated);
+  // Errors relative to the level's peak (the dark side of a thick sphere, where light arrives
+  // only after hundreds of orders, is a few % of the peak and dominates any relative measure),
+  // and of the level's total (the light the LUT carries).
+  struct Err { double peakRelative = 0.0, total = 0.0; };
+  auto error = [&](const ScatteringLuts& x) {
+    Err e;
+    const size_t per = b.multiple.size() / size_t(s.lutSize.w);
+    for (int l = 0; l < s.lutSize.w; ++l) {
+      double peak = 0.0, sx = 0.0, sb = 0.0;
+      for (size_t i = l * per; i < (l + 1) * per; ++i) peak = std::max(peak, double(b.multiple[i]));
+      for (size_t i = l * per; i < (l + 1) * per; ++i) {
+        e.peakRelative = std::max(e.peakRelative, std::abs(x.multiple[i] - b.multiple[i]) / peak);
+        sx += x.multiple[i];
+        sb += b.multiple[i];
+      }
+      e.total = std::max(e.total, std::abs(sx / sb - 1.0));
+    }
+    return e;
+  };
+  const Err withTail = error(a), withoutTail = error(c);
+  std::printf("optical radii 8, 16: 18 orders + tail vs %zu / %zu orders: worst %.3g of the peak, total %.3g; "
+              "18 orders without tail: worst %.3g of the peak, total %.3g\n",
+              b.report.levels[0].order_ms.size() + 1, b.report.levels[1].order_ms.size() + 1, withTail.peakRelative,
+              withTail.total, withoutTail.peakRelative, withoutTail.total);
+  // Measured here: with the tail 8 % of the peak at worst and 14 % of the total light for
+  // optical radius 16 (the error is on the dark side, where light arrives after hundreds of
+  // orders); without it 34 % and 45 %. The bounds are those figures plus a margin: a regression
+  // guard, not a target (deeper orders for thick levels are an open item of issue #3).
+  constexpr double kTailPeakTolerance = 0.10;
+  constexpr double kTailTotalTolerance = 0.16;
+  EXPECT_LT(withTail.peakRelative, kTailPeakTolerance);
+  EXPECT_LT(withTail.total, kTailTotalTolerance);
+  EXPECT_GT(withoutTail.total, 3.0 * withTail.total) << "the tail is what makes 18 orders enough";
+}
+
 // ------------------------------------------------------------------ cache
 TEST(CloudLutCache, WarmLoadIsIdenticalAndCorruptionRecomputes) {
   const auto dir = std::filesystem::temp_directory_path() / ("cumulus-cloud-cache-" + std::to_string(::getpid()));

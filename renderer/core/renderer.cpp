@@ -22,9 +22,15 @@ Result<atmosphere::PrecomputeReport> Renderer::precompute(const atmosphere::Atmo
 }
 
 Result<const lut::CloudLutTables*> Renderer::cloudLuts(lut::CloudLutReport* report) {
-  if (!cloudLuts_) {
-    CUMULUS_ASSIGN(auto tables, lut::loadOrComputeCloudLuts(cloudLutSettings_, cache(), report));
+  return cloudLuts(lut::CloudLutSettings{}, report);
+}
+
+Result<const lut::CloudLutTables*> Renderer::cloudLuts(const lut::CloudLutSettings& settings, lut::CloudLutReport* report) {
+  const uint64_t key = lut::cloudLutKey(settings);
+  if (!cloudLuts_ || cloudLutKey_ != key) {
+    CUMULUS_ASSIGN(auto tables, lut::loadOrComputeCloudLuts(settings, cache(), report));
     cloudLuts_ = std::move(tables);
+    cloudLutKey_ = key;
   } else if (report) {
     *report = {};
   }

@@ -40,6 +40,8 @@ class Renderer {
   // The reference particle's tables (loaded from the cache or computed on first use; the
   // cloud frame of issue #4 will be their first consumer).
   Result<const lut::CloudLutTables*> cloudLuts(lut::CloudLutReport* report = nullptr);
+  // The same for other settings (e.g. other phase functions); the last ones stay in memory.
+  Result<const lut::CloudLutTables*> cloudLuts(const lut::CloudLutSettings& settings, lut::CloudLutReport* report);
 
   vk::Context& context() { return *ctx_; }
   atmosphere::Atmosphere& atmosphere() { return *atmosphere_; }
@@ -53,7 +55,7 @@ class Renderer {
   std::unique_ptr<vk::Context> ctx_;
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;
-  lut::CloudLutSettings cloudLutSettings_;
+  std::optional<uint64_t> cloudLutKey_;
   std::optional<lut::CloudLutTables> cloudLuts_;
   vk::Image target_;
   vk::GpuTimer timer_;

@@ -68,6 +68,7 @@ Result<CloudLutTables> deserialize(const std::vector<uint8_t>& bytes, const Clou
   }
   p += odTexels * 4;
   t.scattering.size = n;
+  t.scattering.minOpticalRadius = s.scattering.minOpticalRadius;
   t.scattering.single.resize(scatTexels);
   t.scattering.multiple.resize(scatTexels);
   std::memcpy(t.scattering.single.data(), p, scatTexels * 4);

@@ -128,27 +128,6 @@ double transportIntegral(double sigma, double d, int steps, Source source) {
 double sunTransmittance(double sigma, const dvec3& p) { return std::exp(-sigma * exitDistance(p, dvec3(0, 0, 1))); }
 
 
-struct LutGeometry {
-  dvec3 start;  // point on the sphere
-  dvec3 view;   // camera ray direction, into the sphere
-};
-
-// The start point and camera ray of LUT texel (sz, va, vz): start in the x-z plane at zenith
-// from +Z, view at angle from the inward normal, azimuth in the tangent frame (t1 = the
-// tangent in the x-z plane towards increasing zenith, t2 = n x t1 = -Y), all at texel centres.
-// With t1 in the plane of the light axis, the mirror symmetry y -> -y maps azimuth a to -a, so
-// [0, pi] covers every direction once. (With t1 = +Y it maps a to pi - a, and [0, pi] would
-// count half the directions twice: the energy test caught that.)
-LutGeometry lutGeometry(glm::ivec4 n, int sz, int va, int vz) {
-  const double zen = kPi * (sz + 0.5) / n.x;
-  const double az = kPi * (va + 0.5) / n.y;
-  const double vzen = 0.5 * kPi * (vz + 0.5) / n.z;
-  const dvec3 p(std::sin(zen), 0.0, std::cos(zen));
-  const dvec3 t1(std::cos(zen), 0.0, -std::sin(zen));
-  const dvec3 t2 = glm::cross(p, t1);
-  return {p, -p * std::cos(vzen) + (t1 * std::cos(az) + t2 * std::sin(az)) * std::sin(vzen)};
-}
-
 void computeLevel(const ScatteringSettings& s, const DirectionGrid& grid, const std::vector<float>& gatherMatrix,
                   int level, ScatteringLuts& out, ScatteringReport::Level& rep) {
   const auto levelStart = Clock::now();
@@ -233,16 +212,21 @@ void computeLevel(const ScatteringSettings& s, const DirectionGrid& grid, const 
   }
   // Geometric tail of the orders not computed.
   if (s.extrapolateTail && previousRatio > 0.0 && previousRatio < 1.0) {
-    rep.tailRatio = previousRatio;
-    const float k = float(previousRatio / (1.0 - previousRatio));
-    for (size_t q = 0; q < S.v.size(); ++q) Ssum.v[q] += k * S.v[q];
+    // The last measured ratio. For thick spheres it is still rising at the last order (light
+    // diffusing to the dark side needs hundreds of orders), so the tail is an underestimate
+    // there: measured by MultipleScattering.TailExtrapolationMatchesBruteForce. (Aitken's
+    // delta-squared limit of the ratios overshot: 18 % total error instead of 14 %.)
+    const double q = previousRatio;
+    rep.tailRatio = q;
+    const float k = float(q / (1.0 - q));
+    for (size_t i = 0; i < S.v.size(); ++i) Ssum.v[i] += k * S.v[i];
   }
   // The LUT texels: single scattering exactly, multiple scattering by one transport of the sum.
   const glm::ivec4 n = out.size;
   for (int vz = 0; vz < n.z; ++vz)
     for (int va = 0; va < n.y; ++va)
       for (int sz = 0; sz < n.x; ++sz) {
-        const LutGeometry g = lutGeometry(n, sz, va, vz);
+        const ref::ScatRay g = ref::scatTexelRay(glm::ivec4(sz, va, vz, 0), n);
         const dvec3 omega = -g.view;  // light leaving towards the camera
         out.single[out.index(sz, va, vz, level)] = float(singleScatteringNoPhase(sigma, g.start, omega, s.singleScatteringSteps));
         const double d = exitDistance(g.start, g.view);
@@ -260,6 +244,25 @@ double singleScatteringNoPhase(double sigma, const dvec3& x, const dvec3& omega,
   return transportIntegral(sigma, d, steps, [&](double t) { return sigma * sunTransmittance(sigma, x - omega * t); });
 }
 
+glm::dvec2 ScatteringLuts::interpolate(glm::dvec3 unit, double level) const {
+  const glm::dvec3 t = glm::clamp(unit * glm::dvec3(size.x, size.y, size.z) - 0.5, glm::dvec3(0.0),
+                                  glm::dvec3(size.x - 1, size.y - 1, size.z - 1));
+  const double tl = std::clamp(level, 0.0, double(size.w - 1));
+  const int x0 = int(t.x), y0 = int(t.y), z0 = int(t.z), l0 = int(tl);
+  const double fx = t.x - x0, fy = t.y - y0, fz = t.z - z0, fl = tl - l0;
+  glm::dvec2 sum(0.0);
+  for (int c = 0; c < 16; ++c) {
+    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1, dl = (c >> 3) & 1;
+    const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz) * (dl ? fl : 1 - fl);
+    if (w == 0.0) continue;
+    const size_t i = index(std::min(x0 + dx, size.x - 1), std::min(y0 + dy, size.y - 1), std::min(z0 + dz, size.z - 1),
+                           std::min(l0 + dl, size.w - 1));
+    sum += w * glm::dvec2(single[i], multiple[i]);
+  }
+  const double thin = level < 0.0 ? std::exp2(level) : 1.0;
+  return {sum.x * thin, sum.y * thin * thin};
+}
+
 const char* toString(PhaseModel m) { return m == PhaseModel::CornetteShanks ? "cornette-shanks" : "henyey-greenstein"; }
 
 double phase(PhaseModel m, double g, double cosTheta) {
@@ -270,6 +273,7 @@ ScatteringLuts computeScattering(const ScatteringSettings& s) {
   const auto start = Clock::now();
   ScatteringLuts out;
   out.size = s.lutSize;
+  out.minOpticalRadius = s.minOpticalRadius;
   const size_t n = size_t(s.lutSize.x) * s.lutSize.y * s.lutSize.z * s.lutSize.w;
   out.single.assign(n, 0.0f);
   out.multiple.assign(n, 0.0f);

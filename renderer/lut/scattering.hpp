@@ -60,11 +60,16 @@ struct ScatteringReport {
 
 struct ScatteringLuts {
   glm::ivec4 size{0};
+  double minOpticalRadius = 0.0;  // of level 0; level k has minOpticalRadius * 2^k
   std::vector<float> single, multiple;  // index ((level * nvz + vz) * nva + va) * nsz + sz
   ScatteringReport report;
   size_t index(int sz, int va, int vz, int level) const {
     return ((size_t(level) * size.z + vz) * size.y + va) * size_t(size.x) + sz;
   }
+  // (single, multiple) by quadrilinear interpolation at normalised (x, y, z) and a continuous
+  // level, every axis clamped to its texel centres, with the thin-limit scaling below level 0:
+  // the CPU counterpart of the GPU's sampleScattering().
+  glm::dvec2 interpolate(glm::dvec3 unit, double level) const;
 };
 
 ScatteringLuts computeScattering(const ScatteringSettings& settings);

@@ -155,9 +155,11 @@ Result<VkDescriptorSet> DescriptorArena::set(Context& ctx, const Program& progra
     w.dstBinding = b.binding;
     w.descriptorCount = 1;
     w.descriptorType = decl->type;
-    if (decl->type == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE) {
+    if (decl->type == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE || decl->type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) {
       if (!b.image) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs an image");
-      images[i] = {VK_NULL_HANDLE, b.image->view(), VK_IMAGE_LAYOUT_GENERAL};
+      const bool sampled = decl->type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+      if (sampled && !b.sampler) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs a sampler");
+      images[i] = {sampled ? b.sampler : VK_NULL_HANDLE, b.image->view(), VK_IMAGE_LAYOUT_GENERAL};
       w.pImageInfo = &images[i];
     } else {
       if (!b.buffer) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs a buffer");
@@ -168,6 +170,21 @@ Result<VkDescriptorSet> DescriptorArena::set(Context& ctx, const Program& progra
   }
   vkUpdateDescriptorSets(ctx.device(), uint32_t(writes.size()), writes.data(), 0, nullptr);
   return set;
+}
+
+Result<UniqueSampler> createLinearSampler(Context& ctx, VkSamplerAddressMode u, VkSamplerAddressMode v,
+                                          VkSamplerAddressMode w) {
+  VkSamplerCreateInfo ci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+  ci.magFilter = VK_FILTER_LINEAR;
+  ci.minFilter = VK_FILTER_LINEAR;
+  ci.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+  ci.addressModeU = u;
+  ci.addressModeV = v;
+  ci.addressModeW = w;
+  ci.maxLod = 0.0f;
+  VkSampler sampler;
+  VK_TRY(vkCreateSampler(ctx.device(), &ci, nullptr, &sampler), "vkCreateSampler");
+  return UniqueSampler(ctx.device(), sampler);
 }
 
 void dispatch(VkCommandBuffer cmd, const Program& program, VkDescriptorSet set, const void* push, uint32_t pushBytes,

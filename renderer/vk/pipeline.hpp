@@ -51,11 +51,17 @@ class Program {
 // What to bind at one binding slot.
 struct Bind {
   uint32_t binding;
-  const Image* image = nullptr;    // storage image (GENERAL layout)
+  const Image* image = nullptr;    // storage image, or sampled with `sampler` (GENERAL layout)
   const Buffer* buffer = nullptr;  // uniform or storage buffer (whole range)
-  static Bind storageImage(uint32_t b, const Image& i) { return {b, &i, nullptr}; }
-  static Bind buffer_(uint32_t b, const Buffer& buf) { return {b, nullptr, &buf}; }
+  VkSampler sampler = VK_NULL_HANDLE;
+  static Bind storageImage(uint32_t b, const Image& i) { return {b, &i, nullptr, VK_NULL_HANDLE}; }
+  static Bind buffer_(uint32_t b, const Buffer& buf) { return {b, nullptr, &buf, VK_NULL_HANDLE}; }
+  static Bind sampled(uint32_t b, const Image& i, VkSampler s) { return {b, &i, nullptr, s}; }
 };
+
+// A linear-filtering sampler with per-axis address modes (u, v, w), no mipmaps.
+Result<UniqueSampler> createLinearSampler(Context& ctx, VkSamplerAddressMode u, VkSamplerAddressMode v,
+                                          VkSamplerAddressMode w);
 
 // Descriptor sets for one frame or one precompute; all freed together when it is destroyed.
 class DescriptorArena {

@@ -126,6 +126,7 @@ uint32_t Image::bytesPerTexel() const {
     case VK_FORMAT_R32_SFLOAT: return 4;
     case VK_FORMAT_R8G8B8A8_UNORM: return 4;
     case VK_FORMAT_R16G16_UNORM: return 4;
+    case VK_FORMAT_R16G16_SFLOAT: return 4;
     case VK_FORMAT_R8G8_UNORM: return 2;
     case VK_FORMAT_R16_SFLOAT: return 2;
     default: return 0;

@@ -6,6 +6,9 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
+#include <tuple>
+#include <cmath>
 
 #include "atmosphere/reference.hpp"
 #include "common/files.hpp"
@@ -14,6 +17,7 @@
 #include "core/version.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
+#include "lut/cloud_lut_gpu.hpp"
 #include "shared/cloud_lut_constants.h"
 
 namespace cumulus::cli {
@@ -35,6 +39,13 @@ commands:
                                optical-depth, single-scattering, multiple-scattering); 4D
                                tables are tiled in 2D; per-frame tables use the default
                                scene or --scene FILE
+  particle -o BASE             render one homogeneous reference particle through the run-time
+                               LUT shading path to BASE.exr (linear float; see README)
+      --radius-m R (1) --sigma-t-per-m S (5) --sun X,Y,Z (0,0,1: towards the camera)
+      --camera orthographic|perspective (orthographic) --distance-m D (4 R)
+      --vfov-deg F (35, perspective) --extent-m E (2.4 R, orthographic image height)
+      --size W[xH] (256) --phase hg|cs (hg) --g-sun G (0.9) --g-gather G (0.7)
+      --components             also BASE.single.exr and BASE.multiple.exr
   version                      print the renderer version
 
 common options:
@@ -58,8 +69,10 @@ struct Options {
   }
 };
 
-const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene"};
-const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help"};
+const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
+                                               "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
+                                               "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather"};
+const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
   Options o;
@@ -397,6 +410,109 @@ int cmdLutDump(const Options& o) {
   return kExitOk;
 }
 
+// Parses a number option within [lo, hi]; on error returns the message naming the option.
+std::optional<std::string> numberOption(const Options& o, const std::string& name, double lo, double hi, double& out) {
+  auto v = o.get(name);
+  if (!v) return std::nullopt;
+  char* end = nullptr;
+  const double d = std::strtod(v->c_str(), &end);
+  if (end == v->c_str() || *end != '\0' || !std::isfinite(d) || d < lo || d > hi) {
+    std::ostringstream ss;
+    ss << name << " must be a number in [" << lo << ", " << hi << "], got '" << *v << "'";
+    return ss.str();
+  }
+  out = d;
+  return std::nullopt;
+}
+
+int cmdParticle(const Options& o) {
+  if (!o.positional.empty()) return usageError("particle takes no positional arguments");
+  auto base = o.get("--output");
+  if (!base) return usageError("particle needs -o BASE (writes BASE.exr)");
+  double radius = 1.0, sigma = 5.0, distance = -1.0, vfov = 35.0, extent = -1.0, gSun = 0.9, gGather = 0.7;
+  for (auto [name, lo, hi, ref] : {std::tuple{"--radius-m", 1e-6, 1e7, &radius}, std::tuple{"--sigma-t-per-m", 0.0, 1e6, &sigma},
+                                   std::tuple{"--distance-m", 1e-6, 1e9, &distance}, std::tuple{"--vfov-deg", 1.0, 170.0, &vfov},
+                                   std::tuple{"--extent-m", 1e-6, 1e9, &extent}, std::tuple{"--g-sun", -0.99, 0.99, &gSun},
+                                   std::tuple{"--g-gather", -0.99, 0.99, &gGather}})
+    if (auto err = numberOption(o, name, lo, hi, *ref)) return usageError(*err);
+  if (distance < 0) distance = 4.0 * radius;
+  if (extent < 0) extent = 2.4 * radius;
+  if (distance <= radius) return usageError("--distance-m must put the camera outside the sphere (> --radius-m)");
+  glm::dvec3 toSun(0, 0, 1);
+  if (auto v = o.get("--sun")) {
+    double x, y, z;
+    char tail;
+    if (std::sscanf(v->c_str(), "%lf,%lf,%lf%c", &x, &y, &z, &tail) != 3 || glm::length(glm::dvec3(x, y, z)) < 1e-9)
+      return usageError("--sun must be a non-zero direction X,Y,Z, got '" + *v + "'");
+    toSun = glm::normalize(glm::dvec3(x, y, z));
+  }
+  const std::string camera = o.get("--camera").value_or("orthographic");
+  if (camera != "orthographic" && camera != "perspective") return usageError("--camera must be orthographic or perspective");
+  int width = 256, height = 256;
+  if (auto v = o.get("--size")) {
+    char tail;
+    int n = std::sscanf(v->c_str(), "%dx%d%c", &width, &height, &tail);
+    if (n == 1) height = width;
+    if ((n != 1 && n != 2) || width < 1 || height < 1 || width > 8192 || height > 8192)
+      return usageError("--size must be W or WxH with 1..8192 pixels per side, got '" + *v + "'");
+  }
+  lut::CloudLutSettings settings;
+  const std::string phaseName = o.get("--phase").value_or("hg");
+  if (phaseName != "hg" && phaseName != "cs") return usageError("--phase must be hg (Henyey-Greenstein) or cs (Cornette-Shanks)");
+  settings.scattering.phase = phaseName == "cs" ? lut::PhaseModel::CornetteShanks : lut::PhaseModel::HenyeyGreenstein;
+  settings.scattering.gSun = gSun;
+  settings.scattering.gGather = gGather;
+
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  lut::CloudLutReport report;
+  auto tables = (*renderer)->cloudLuts(settings, &report);
+  if (!tables) return fail(tables.error());
+  if (report.computed) std::fprintf(stderr, "cumulus: computed the reference-particle tables in %.1f s\n", report.wall_ms / 1000);
+  auto textures = lut::CloudLutTextures::create((*renderer)->context(), **tables);
+  if (!textures) return fail(textures.error());
+
+  lut::gpu::ParticleRenderParams p{};
+  const bool perspective = camera == "perspective";
+  p.cameraPosition_m = glm::vec4(0.0f, 0.0f, float(distance), perspective ? 1.0f : 0.0f);
+  p.cameraForward = glm::vec4(0, 0, -1, 0);
+  p.cameraRight = glm::vec4(1, 0, 0, 0);
+  p.cameraUp = glm::vec4(0, 1, 0, 0);
+  const double aspect = double(width) / height;
+  if (perspective) {
+    const double t = std::tan(vfov * 3.14159265358979323846 / 360.0);
+    p.projection = glm::vec4(float(t * aspect), float(t), float(width), float(height));
+  } else {
+    p.projection = glm::vec4(float(0.5 * extent * aspect), float(0.5 * extent), float(width), float(height));
+  }
+  p.sphere = glm::vec4(0, 0, 0, float(radius));
+  p.medium = glm::vec4(float(sigma), float(gSun), phaseName == "cs" ? 1.0f : 0.0f, float((*tables)->scattering.minOpticalRadius));
+  p.toSun = glm::vec4(glm::vec3(toSun), 0.0f);
+  p.scatSize = glm::vec4((*tables)->scattering.size);
+  auto img = lut::renderParticle((*renderer)->context(), *textures, p);
+  if (!img) return fail(img.error());
+
+  std::ostringstream desc;
+  desc << "sphere radius_m " << radius << " sigma_t_per_m " << sigma << " albedo 1; sun towards (" << toSun.x << ", "
+       << toSun.y << ", " << toSun.z << ") irradiance 1; " << camera << " camera at (0, 0, " << distance
+       << ") looking -Z, up +Y; phase " << phaseName << " g_sun " << gSun << " g_gather " << gGather
+       << "; values: radiance per unit sun irradiance (sr^-1), alpha = opacity";
+  image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:particle", desc.str()}};
+  auto write = [&](const std::string& path, const image::FloatImage& im, const std::string& what) -> int {
+    image::Attributes a = attrs;
+    a["cumulus:component"] = what;
+    if (auto s = image::writeExr(path, im, image::ExrPixelType::Float, a); !s) return fail(s.error());
+    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+    return kExitOk;
+  };
+  if (int rc = write(*base + ".exr", img->total, "total"); rc) return rc;
+  if (o.has("--components")) {
+    if (int rc = write(*base + ".single.exr", img->single, "single scattering"); rc) return rc;
+    if (int rc = write(*base + ".multiple.exr", img->multiple, "multiple scattering"); rc) return rc;
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int run(const std::vector<std::string>& args) {
@@ -417,6 +533,7 @@ int run(const std::vector<std::string>& args) {
   if (cmd == "render") return cmdRender(*opts);
   if (cmd == "precompute") return cmdPrecompute(*opts);
   if (cmd == "lut") return cmdLutDump(*opts);
+  if (cmd == "particle") return cmdParticle(*opts);
   if (cmd == "version") {
     std::printf("%s\n", kRendererName);
     return kExitOk;

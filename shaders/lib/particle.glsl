@@ -115,3 +115,75 @@ CUMULUS_FN Vec2 raySphere(Vec3 o, Vec3 d, Real R) {
   Real q = sqrt(disc);
   return Vec2(-b - q, -b + q);
 }
+
+// ---- scattering LUTs (homogeneous sphere; see renderer/lut/scattering.hpp)
+// Axes: start zenith from the light [0, pi], view azimuth [0, pi] in the tangent frame (t1 in
+// the plane of the light axis towards increasing zenith, t2 = n x t1; the mirror symmetry
+// about that plane folds the azimuth into [0, pi]), view angle from the inward normal
+// [0, pi / 2], density level. Cell-centred texels.
+struct ScatRay {
+  Vec3 start;  // on the unit sphere
+  Vec3 view;   // camera ray direction, into the sphere
+};
+
+// The ray of the centre of texel t (levels ignored), light along +Z, start in the x-z plane.
+CUMULUS_FN ScatRay scatTexelRay(IVec4 t, IVec4 n) {
+  Real zen = PARTICLE_PI * (Real(t.x) + 0.5) / Real(n.x);
+  Real az = PARTICLE_PI * (Real(t.y) + 0.5) / Real(n.y);
+  Real vzen = 0.5 * PARTICLE_PI * (Real(t.z) + 0.5) / Real(n.z);
+  Vec3 p = Vec3(sin(zen), 0.0, cos(zen));
+  Vec3 t1 = Vec3(cos(zen), 0.0, -sin(zen));
+  Vec3 t2 = cross(p, t1);
+  ScatRay r;
+  r.start = p;
+  r.view = -p * cos(vzen) + (t1 * cos(az) + t2 * sin(az)) * sin(vzen);
+  return r;
+}
+
+// Normalised (x, y, z) LUT coordinates of a camera ray entering the unit sphere at `start`
+// along `view`, for light from unit direction `toLight`.
+CUMULUS_FN Vec3 scatUnitFromRay(Vec3 start, Vec3 view, Vec3 toLight) {
+  Real c = clamp(dot(start, toLight), -1.0, 1.0);
+  Real zen = acos(c);
+  Vec3 t1 = start * c - toLight;  // in the plane of the light axis, towards increasing zenith
+  Real l1 = length(t1);
+  // At the poles the azimuth is meaningless (the problem is symmetric about the light axis).
+  t1 = l1 > 1e-6 ? t1 / l1 : normalize(abs(start.x) < 0.9 ? cross(start, Vec3(1.0, 0.0, 0.0)) : cross(start, Vec3(0.0, 1.0, 0.0)));
+  Vec3 t2 = cross(start, t1);
+  Real vzen = acos(clamp(-dot(view, start), 0.0, 1.0));
+  Real vaz = abs(atan(dot(view, t2), dot(view, t1)));
+  return Vec3(zen / PARTICLE_PI, vaz / PARTICLE_PI, vzen / (0.5 * PARTICLE_PI));
+}
+
+// Continuous level coordinate of an optical radius sigma_t R (levels at r0 * 2^k).
+CUMULUS_FN Real scatLevel(Real opticalRadius, Real minOpticalRadius) {
+  return log2(max(opticalRadius, 1e-9) / minOpticalRadius);
+}
+
+// 3D packing: (x, y, z + n.z * level); hardware filtering on x, y and z (clamped inside its
+// block), levels interpolated by hand between two fetches.
+CUMULUS_FN IVec3 scatPackedSize(IVec4 n) { return IVec3(n.x, n.y, n.z * n.w); }
+
+struct ScatLookup {
+  Vec3 uvw0;
+  Vec3 uvw1;
+  Real weight;   // of the second fetch
+  Real thinScale; // below the first level: single ~ tau, applied by the caller to single scattering
+};
+
+CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
+  Real l = clamp(level, 0.0, Real(n.w - 1));
+  Real l0 = floor(l);
+  int i0 = int(l0);
+  int i1 = min(i0 + 1, n.w - 1);
+  Real tz = clamp(unit.z * Real(n.z), 0.5, Real(n.z) - 0.5);
+  Real depth = Real(n.z * n.w);
+  ScatLookup r;
+  r.uvw0 = Vec3(unit.x, unit.y, (Real(i0 * n.z) + tz) / depth);
+  r.uvw1 = Vec3(unit.x, unit.y, (Real(i1 * n.z) + tz) / depth);
+  r.weight = l - l0;
+  // Optically thinner than the first level: single scattering grows linearly with the optical
+  // radius (multiple scattering quadratically) in the thin limit.
+  r.thinScale = level < 0.0 ? exp2(level) : 1.0;
+  return r;
+}

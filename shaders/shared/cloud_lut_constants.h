@@ -24,4 +24,13 @@
 #define SCAT_DENSITY 8
 #define SCAT_MIN_OPTICAL_RADIUS 0.25   // sigma_t R of the first density level; each level doubles it
 
+// Descriptor bindings of the reference-particle passes (set 0).
+#define CLOUD_BINDING_OD 0         // sampler3D, R16G16_SFLOAT, packed optical-depth LUT
+#define CLOUD_BINDING_SCAT 1       // sampler3D, R16G16_SFLOAT, packed (single, multiple) LUT
+#define CLOUD_BINDING_PARAMS 2     // uniform ParticleRenderParams
+#define CLOUD_BINDING_OUTPUT 3     // storage image rgba32f
+#define CLOUD_BINDING_QUERIES 4    // tests: storage buffer of lookup coordinates
+#define CLOUD_BINDING_RESULTS 5    // tests: storage buffer of lookup results
+#define CLOUD_LOCAL_SIZE 8
+
 #endif

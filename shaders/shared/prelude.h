@@ -26,7 +26,7 @@
   using IVec4 = glm::ivec4;                 \
   using namespace glm;                      \
   using std::sqrt; using std::exp; using std::acos; using std::asin; using std::cos; using std::sin; \
-  using std::floor; using std::pow; using std::abs; using std::log;                                  \
+  using std::floor; using std::pow; using std::abs; using std::log; using std::log2; using std::exp2;  \
   inline Real atan(Real y, Real x) { return std::atan2(y, x); }
 #else
 #define Real float

@@ -1,0 +1,97 @@
+#include "lut/cloud_lut_gpu.hpp"
+
+#include <cstring>
+#include <glm/gtc/packing.hpp>
+
+#include "lut/particle_lib.hpp"
+
+namespace cumulus::lut {
+
+Result<CloudLutTextures> CloudLutTextures::create(vk::Context& ctx, const CloudLutTables& t) {
+  CloudLutTextures out;
+  out.odSize_ = t.opticalDepth.size;
+  out.scatSize_ = t.scattering.size;
+  out.minOpticalRadius_ = t.scattering.minOpticalRadius;
+  const VkFormat fmt = VK_FORMAT_R16G16_SFLOAT;
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
+
+  const glm::ivec3 ops = ref::odPackedSize(out.odSize_);
+  std::vector<uint16_t> od(size_t(ops.x) * ops.y * ops.z * 2);
+  const glm::ivec4 n = out.odSize_;
+  for (int d = 0; d < n.w; ++d)
+    for (int c = 0; c < n.z; ++c)
+      for (int b = 0; b < n.y; ++b)
+        for (int a = 0; a < n.x; ++a) {
+          const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), n);
+          const size_t o = ((size_t(p.z) * ops.y + p.y) * ops.x + p.x) * 2;
+          const glm::vec2 v = t.opticalDepth.texels[t.opticalDepth.index(a, b, c, d)];
+          od[o] = glm::packHalf1x16(v.x);
+          od[o + 1] = glm::packHalf1x16(v.y);
+        }
+  CUMULUS_ASSIGN(out.od_, vk::Image::create(ctx, {uint32_t(ops.x), uint32_t(ops.y), uint32_t(ops.z)}, fmt, usage, true));
+  CUMULUS_TRY(out.od_.upload(ctx, od.data(), od.size() * sizeof(uint16_t)));
+
+  const glm::ivec3 sps = ref::scatPackedSize(out.scatSize_);
+  std::vector<uint16_t> sc(size_t(sps.x) * sps.y * sps.z * 2);
+  const glm::ivec4 m = out.scatSize_;
+  for (int l = 0; l < m.w; ++l)
+    for (int z = 0; z < m.z; ++z)
+      for (int y = 0; y < m.y; ++y)
+        for (int x = 0; x < m.x; ++x) {
+          const size_t src = t.scattering.index(x, y, z, l);
+          const size_t o = ((size_t(l * m.z + z) * sps.y + y) * sps.x + x) * 2;
+          sc[o] = glm::packHalf1x16(t.scattering.single[src]);
+          sc[o + 1] = glm::packHalf1x16(t.scattering.multiple[src]);
+        }
+  CUMULUS_ASSIGN(out.scat_, vk::Image::create(ctx, {uint32_t(sps.x), uint32_t(sps.y), uint32_t(sps.z)}, fmt, usage, true));
+  CUMULUS_TRY(out.scat_.upload(ctx, sc.data(), sc.size() * sizeof(uint16_t)));
+
+  // Optical depth: start azimuth (v) is periodic; a, c are clamped inside their blocks by the lookup.
+  CUMULUS_ASSIGN(out.odSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                         VK_SAMPLER_ADDRESS_MODE_REPEAT, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
+  CUMULUS_ASSIGN(out.scatSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                           VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                           VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
+  return out;
+}
+
+Result<ParticleRender> renderParticle(vk::Context& ctx, const CloudLutTextures& luts, const gpu::ParticleRenderParams& params) {
+  const uint32_t w = uint32_t(params.projection.z), h = uint32_t(params.projection.w);
+  constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+  const vk::BindingDecl decls[] = {{CLOUD_BINDING_SCAT, kSampled},
+                                   {CLOUD_BINDING_OD, kSampled},
+                                   {CLOUD_BINDING_PARAMS, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                   {CLOUD_BINDING_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}};
+  CUMULUS_ASSIGN(vk::Program program, vk::Program::compute(ctx, "lut/particle.comp", decls, 0));
+  CUMULUS_ASSIGN(vk::Buffer ubo, vk::Buffer::create(ctx, sizeof params, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+                                                    vk::Buffer::Memory::HostVisible));
+  std::memcpy(ubo.mapped(), &params, sizeof params);
+  CUMULUS_ASSIGN(vk::Image target, vk::Image::create(ctx, {w, h, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+  CUMULUS_ASSIGN(vk::DescriptorArena arena, vk::DescriptorArena::create(ctx, 1));
+  const vk::Bind binds[] = {vk::Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
+                            vk::Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
+                            vk::Bind::buffer_(CLOUD_BINDING_PARAMS, ubo),
+                            vk::Bind::storageImage(CLOUD_BINDING_OUTPUT, target)};
+  CUMULUS_ASSIGN(VkDescriptorSet set, arena.set(ctx, program, binds));
+  CUMULUS_TRY(ctx.submitAndWait([&](VkCommandBuffer cmd) {
+    vk::fullBarrier(cmd);
+    vk::dispatch(cmd, program, set, nullptr, 0, {w, h, 1}, {CLOUD_LOCAL_SIZE, CLOUD_LOCAL_SIZE, 1});
+    vk::fullBarrier(cmd);
+  }));
+  CUMULUS_ASSIGN(auto bytes, target.readback(ctx));
+  std::vector<float> px(bytes.size() / sizeof(float));
+  std::memcpy(px.data(), bytes.data(), bytes.size());
+  ParticleRender out{image::FloatImage(int(w), int(h)), image::FloatImage(int(w), int(h)), image::FloatImage(int(w), int(h))};
+  for (size_t i = 0; i < size_t(w) * h; ++i) {
+    const float* s = &px[4 * i];
+    for (int c = 0; c < 3; ++c) {
+      out.total.rgba[4 * i + c] = s[0];
+      out.single.rgba[4 * i + c] = s[1];
+      out.multiple.rgba[4 * i + c] = s[2];
+    }
+    out.total.rgba[4 * i + 3] = out.single.rgba[4 * i + 3] = out.multiple.rgba[4 * i + 3] = s[3];
+  }
+  return out;
+}
+
+}  // namespace cumulus::lut

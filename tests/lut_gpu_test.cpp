@@ -1,0 +1,156 @@
+// Reference-particle LUTs on the GPU: the packed 4D lookups against the CPU's 4D
+// interpolation, and the single-particle render against the CPU evaluation of the same path.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <glm/gtc/packing.hpp>
+
+#include "gpu_fixture.hpp"
+#include "lut/cloud_lut_gpu.hpp"
+#include "lut/noise.hpp"
+#include "lut/particle_lib.hpp"
+
+namespace cumulus::lut {
+namespace {
+
+using test::gpu;
+using LutGpu = test::GpuTest;
+
+CloudLutTables smallTables() {
+  CloudLutTables t;
+  ParticleSettings p;
+  p.volumeSize = 24;
+  t.opticalDepth = computeOpticalDepth(makeDensityVolume(p), {8, 16, 8, 16}, 32);
+  ScatteringSettings s;
+  s.lutSize = {8, 16, 8, 4};
+  s.fieldRadius = 8;
+  s.fieldZenith = 12;
+  s.dirZenith = 12;
+  s.dirAzimuth = 12;
+  s.maxOrders = 6;
+  t.scattering = computeScattering(s);
+  return t;
+}
+
+// The GPU holds half floats: the CPU interpolates the same rounded values.
+CloudLutTables roundedToHalf(CloudLutTables t) {
+  auto h = [](float v) { return glm::unpackHalf1x16(glm::packHalf1x16(v)); };
+  for (auto& v : t.opticalDepth.texels) v = {h(v.x), h(v.y)};
+  for (auto& v : t.scattering.single) v = h(v);
+  for (auto& v : t.scattering.multiple) v = h(v);
+  return t;
+}
+
+TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
+  const CloudLutTables tables = smallTables();
+  const CloudLutTables cpu = roundedToHalf(tables);
+  auto tex = CloudLutTextures::create(gpu(), tables);
+  ASSERT_TRUE(tex.ok()) << tex.error().message;
+
+  // Queries: random, plus the periodic seams and the clamped edges.
+  Pcg32 rng(42);
+  std::vector<glm::vec4> queries;
+  for (int i = 0; i < 2000; ++i)
+    queries.emplace_back(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+  for (float e : {0.0f, 0.001f, 0.999f, 1.0f}) queries.emplace_back(e, e, e, e);
+  struct Header { glm::ivec4 od, scat; } header{tables.opticalDepth.size, tables.scattering.size};
+  std::vector<uint8_t> in(sizeof header + queries.size() * sizeof(glm::vec4));
+  std::memcpy(in.data(), &header, sizeof header);
+  std::memcpy(in.data() + sizeof header, queries.data(), queries.size() * sizeof(glm::vec4));
+  auto qbuf = vk::Buffer::create(gpu(), in.size(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal);
+  auto rbuf = vk::Buffer::create(gpu(), queries.size() * sizeof(glm::vec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                 vk::Buffer::Memory::DeviceLocal);
+  ASSERT_TRUE(qbuf.ok() && rbuf.ok());
+  ASSERT_TRUE(qbuf->upload(gpu(), in.data(), in.size()).ok());
+  constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+  const vk::BindingDecl decls[] = {{CLOUD_BINDING_OD, kSampled},
+                                   {CLOUD_BINDING_SCAT, kSampled},
+                                   {CLOUD_BINDING_QUERIES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                   {CLOUD_BINDING_RESULTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+  auto prog = vk::Program::compute(gpu(), "lut/lookup_test.comp", decls, 0);
+  ASSERT_TRUE(prog.ok()) << prog.error().message;
+  auto arena = vk::DescriptorArena::create(gpu(), 1);
+  ASSERT_TRUE(arena.ok());
+  const vk::Bind binds[] = {vk::Bind::sampled(CLOUD_BINDING_OD, tex->opticalDepth(), tex->opticalDepthSampler()),
+                            vk::Bind::sampled(CLOUD_BINDING_SCAT, tex->scattering(), tex->scatteringSampler()),
+                            vk::Bind::buffer_(CLOUD_BINDING_QUERIES, *qbuf), vk::Bind::buffer_(CLOUD_BINDING_RESULTS, *rbuf)};
+  auto set = arena->set(gpu(), *prog, binds);
+  ASSERT_TRUE(set.ok());
+  ASSERT_TRUE(gpu().submitAndWait([&](VkCommandBuffer cmd) {
+                     vk::dispatch(cmd, *prog, *set, nullptr, 0, {uint32_t(queries.size()), 1, 1}, {64, 1, 1});
+                   }).ok());
+  auto out = rbuf->readback(gpu());
+  ASSERT_TRUE(out.ok());
+  std::vector<glm::vec4> results(queries.size());
+  std::memcpy(results.data(), out->data(), out->size());
+
+  // Hardware filtering computes its weights in fixed point (Vulkan requires >= 4 sub-texel
+  // bits; lavapipe has 8): an interpolated value may be off by ~1/256 of the step between the
+  // texels it blends. Bound: 1/128 of each table's largest value, absolute.
+  double odMax = 0, ssMax = 0, msMax = 0;
+  for (auto& v : cpu.opticalDepth.texels) odMax = std::max({odMax, double(v.x), double(v.y)});
+  for (float v : cpu.scattering.single) ssMax = std::max(ssMax, double(v));
+  for (float v : cpu.scattering.multiple) msMax = std::max(msMax, double(v));
+  const double kFilterFraction = 1.0 / 128.0;
+  double worstOd = 0, worstSs = 0, worstMs = 0;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    const glm::dvec4 q(queries[i]);
+    const glm::dvec2 od = cpu.opticalDepth.interpolate(q);
+    const glm::dvec2 sc = cpu.scattering.interpolate(glm::dvec3(q), q.w * (cpu.scattering.size.w - 1));
+    worstOd = std::max({worstOd, std::abs(results[i].x - od.x), std::abs(results[i].y - od.y)});
+    worstSs = std::max(worstSs, std::abs(results[i].z - sc.x));
+    worstMs = std::max(worstMs, std::abs(results[i].w - sc.y));
+  }
+  std::printf("lookup vs CPU: od %.3g (of %.3g), single %.3g (of %.3g), multiple %.3g (of %.3g)\n", worstOd, odMax,
+              worstSs, ssMax, worstMs, msMax);
+  EXPECT_LT(worstOd, kFilterFraction * odMax);
+  EXPECT_LT(worstSs, kFilterFraction * ssMax);
+  EXPECT_LT(worstMs, kFilterFraction * msMax);
+}
+
+TEST_F(LutGpu, ParticleRenderMatchesTheCpuPath) {
+  const CloudLutTables tables = smallTables();
+  const CloudLutTables cpu = roundedToHalf(tables);
+  auto tex = CloudLutTextures::create(gpu(), tables);
+  ASSERT_TRUE(tex.ok());
+  gpu::ParticleRenderParams p{};
+  const int w = 48, h = 32;
+  p.cameraPosition_m = glm::vec4(0, 0, 40, 0);  // orthographic
+  p.cameraForward = glm::vec4(0, 0, -1, 0);
+  p.cameraRight = glm::vec4(1, 0, 0, 0);
+  p.cameraUp = glm::vec4(0, 1, 0, 0);
+  p.projection = glm::vec4(15.0f * w / h, 15.0f, float(w), float(h));
+  const float radius = 10.0f, sigma = 0.3f;  // optical radius 3
+  p.sphere = glm::vec4(0, 0, 0, radius);
+  p.medium = glm::vec4(sigma, 0.9f, 0.0f, float(tables.scattering.minOpticalRadius));
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.5, -0.8));
+  p.toSun = glm::vec4(glm::vec3(toSun), 0.0f);
+  p.scatSize = glm::vec4(tables.scattering.size);
+  auto img = renderParticle(gpu(), *tex, p);
+  ASSERT_TRUE(img.ok()) << img.error().message;
+  int inside = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double nx = 2.0 * (x + 0.5) / w - 1.0, ny = 1.0 - 2.0 * (y + 0.5) / h;
+      const glm::dvec3 o(nx * 15.0 * w / h, ny * 15.0, 40.0), d(0, 0, -1);
+      const glm::dvec2 hit = ref::raySphere(o, d, radius);
+      const float* g = img->total.pixel(x, y);
+      if (hit.x > hit.y) {
+        EXPECT_EQ(g[3], 0.0f) << "background is empty";
+        continue;
+      }
+      ++inside;
+      const glm::dvec3 start = glm::normalize((o + d * hit.x) / double(radius));
+      const glm::dvec3 unit = ref::scatUnitFromRay(start, d, toSun);
+      const glm::dvec2 s = cpu.scattering.interpolate(unit, ref::scatLevel(sigma * radius, tables.scattering.minOpticalRadius));
+      const double single = s.x * ref::henyeyGreenstein(0.9, glm::dot(toSun, d));
+      const double expected = single + s.y;
+      EXPECT_NEAR(g[0], expected, 2e-2 * expected + 1e-4) << x << "," << y;
+      EXPECT_NEAR(g[3], 1.0 - std::exp(-sigma * (hit.y - hit.x)), 1e-4);
+      EXPECT_NEAR(img->single.pixel(x, y)[0] + img->multiple.pixel(x, y)[0], g[0], 1e-5 * (1 + g[0]));
+    }
+  EXPECT_GT(inside, w * h / 6);  // the sphere covers pi 10^2 of the 45 x 30 m frame
+}
+
+}  // namespace
+}  // namespace cumulus::lut
