@@ -400,6 +400,25 @@ TEST_F(Cli, PrecomputeFillsTheCacheOnce) {
   EXPECT_TRUE(contains(second.out, "already cached")) << second.describe();
 }
 
+TEST_F(Cli, ParticleRejectsBadArgumentsBeforeAnyWork) {
+  // Each of these must fail fast with exit 2 naming the option, and write nothing.
+  const std::vector<std::vector<std::string>> cases = {
+      {"particle"},                                                // no -o
+      {"particle", "-o", "p", "--sun", "1,2"},                      // not 3 numbers
+      {"particle", "-o", "p", "--sun", "0,0,0"},                    // no direction
+      {"particle", "-o", "p", "--size", "0x10"},                    // empty image
+      {"particle", "-o", "p", "--sigma-t-per-m", "-1"},             // negative extinction
+      {"particle", "-o", "p", "--camera", "fisheye"},               // unknown camera
+      {"particle", "-o", "p", "--radius-m", "2", "--distance-m", "1"},  // camera inside the sphere
+      {"particle", "-o", "p", "--phase", "rayleigh"},               // unknown phase
+  };
+  for (const auto& args : cases) {
+    const RunResult r = run(args);
+    EXPECT_EQ(r.exitCode, 2) << r.describe();
+  }
+  EXPECT_EQ(outputs(), std::vector<std::string>{});
+}
+
 TEST_F(Cli, InfoShowsTheChosenDevice) {
   const RunResult r = run({"info"});
   EXPECT_EQ(r.exitCode, 0) << r.describe();

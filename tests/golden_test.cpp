@@ -12,6 +12,7 @@
 #include "gpu_fixture.hpp"
 #include "image/exr.hpp"
 #include "image/metrics.hpp"
+#include "lut/cloud_lut_gpu.hpp"
 
 namespace cumulus {
 namespace {
@@ -74,7 +75,7 @@ glm::dvec3 at(const image::FloatImage& img, int x, int y) {
 
 double luminance(const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
 
-void checkGolden(const std::string& name, const image::FloatImage& actual) {
+void checkGolden(const std::string& name, const image::FloatImage& actual, double tolerance = kGoldenRelativeRmse) {
   const auto golden = std::filesystem::path(CUMULUS_GOLDEN_DIR) / (name + ".exr");
   const char* update = std::getenv("CUMULUS_UPDATE_GOLDENS");
   if (update && std::string(update) == "1") {
@@ -89,13 +90,13 @@ void checkGolden(const std::string& name, const image::FloatImage& actual) {
   ASSERT_TRUE(m.ok()) << m.error().message;
   std::printf("%s: relative RMSE %.3g, PSNR %.1f dB, max error %.3g\n", name.c_str(), m->relativeRmse, m->psnr_db,
               m->maxAbsError);
-  if (m->relativeRmse > kGoldenRelativeRmse) {
+  if (m->relativeRmse > tolerance) {
     const std::filesystem::path out(CUMULUS_TEST_OUT_DIR);
     (void)image::writeExr(out / (name + ".actual.exr"), actual, image::ExrPixelType::Float, {});
     (void)image::writeExr(out / (name + ".diff.exr"), image::diffImage(clamped(actual), clamped(*expected)),
                           image::ExrPixelType::Float, {});
-    ADD_FAILURE() << name << " differs from its golden: relative RMSE " << m->relativeRmse << " > "
-                  << kGoldenRelativeRmse << "; actual and diff written to " << out;
+    ADD_FAILURE() << name << " differs from its golden: relative RMSE " << m->relativeRmse << " > " << tolerance
+                  << "; actual and diff written to " << out;
   }
 }
 
@@ -180,5 +181,74 @@ TEST(GoldenSky, SameRequestSameBytes) {
   EXPECT_EQ(*ea, *eb);
 }
 
+// ---- single reference particles through the run-time LUT shading path
+// The reference-size tables take ~40 s to compute on 2 cores; they are cached in the build tree
+// (a warm run loads them in ~0.1 s).
+const lut::CloudLutTables& particleTables() {
+  static const lut::CloudLutTables tables = [] {
+    const BlobCache cache(std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache");
+    auto t = lut::loadOrComputeCloudLuts(lut::CloudLutSettings{}, &cache, nullptr);
+    if (!t) {
+      std::fprintf(stderr, "cannot compute the cloud LUTs: %s\n", t.error().message.c_str());
+      std::abort();
+    }
+    return std::move(t).value();
+  }();
+  return tables;
+}
+
+image::FloatImage renderParticle(double sigma, glm::dvec3 toSun) {
+  auto& ctx = renderer().context();
+  static auto textures = lut::CloudLutTextures::create(ctx, particleTables());
+  EXPECT_TRUE(textures.ok());
+  lut::gpu::ParticleRenderParams p{};
+  const int size = 96;
+  p.cameraPosition_m = glm::vec4(0, 0, 4, 0);  // orthographic, as `cumulus particle` by default
+  p.cameraForward = glm::vec4(0, 0, -1, 0);
+  p.cameraRight = glm::vec4(1, 0, 0, 0);
+  p.cameraUp = glm::vec4(0, 1, 0, 0);
+  p.projection = glm::vec4(1.2f, 1.2f, float(size), float(size));
+  p.sphere = glm::vec4(0, 0, 0, 1);
+  p.medium = glm::vec4(float(sigma), 0.9f, 0.0f, float(particleTables().scattering.minOpticalRadius));
+  p.toSun = glm::vec4(glm::vec3(glm::normalize(toSun)), 0.0f);
+  p.scatSize = glm::vec4(particleTables().scattering.size);
+  auto img = lut::renderParticle(ctx, *textures, p);
+  EXPECT_TRUE(img.ok()) << (img.ok() ? "" : img.error().message);
+  test::expectNoValidationMessages(ctx);
+  return img.ok() ? img->total : image::FloatImage();
+}
+
+// Other devices filter textures with fewer sub-texel bits than lavapipe (Vulkan's minimum is 4),
+// which moves these smooth images by up to ~0.1 %: 2e-3 relative RMSE.
+constexpr double kParticleGoldenRelativeRmse = 2e-3;
+
+double meanOver(const image::FloatImage& img, int x0, int y0, int x1, int y1) {
+  double s = 0;
+  int n = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x, ++n) s += img.pixel(x, y)[0];
+  return s / n;
+}
+
+TEST(GoldenParticle, FrontAndBackLitSpheres) {
+  const glm::dvec3 front(0.3, 0.4, 1.0), back(0.15, 0.3, -1.0);
+  for (double thickness : {2.0, 10.0, 40.0}) {  // optical thickness 2 R sigma, R = 1
+    const double sigma = thickness / 2.0;
+    const std::string t = std::to_string(int(thickness));
+    const image::FloatImage lit = renderParticle(sigma, front), backLit = renderParticle(sigma, back);
+    ASSERT_FALSE(lit.empty());
+    checkGolden("particle_tau" + t + "_front", lit, kParticleGoldenRelativeRmse);
+    checkGolden("particle_tau" + t + "_back", backLit, kParticleGoldenRelativeRmse);
+    for (float v : lit.rgba) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f);
+    if (thickness >= 10.0) {
+      // Bright on the sun side: the quadrant towards the sun (upper right) outshines the opposite.
+      EXPECT_GT(meanOver(lit, 56, 16, 72, 32), 1.05 * meanOver(lit, 24, 64, 40, 80)) << t;
+    }
+    if (thickness >= 40.0) {
+      // Back-lit and thick: a silver lining, the rim towards the sun brighter than the centre.
+      EXPECT_GT(meanOver(backLit, 60, 14, 66, 20), 2.0 * meanOver(backLit, 44, 44, 52, 52)) << t;
+    }
+  }
+}
 }  // namespace
 }  // namespace cumulus

@@ -283,7 +283,7 @@ int cmdPrecompute(const Options& o) {
   std::printf("  %-28s %9.1f ms\n", "optical depth", cloud.opticalDepth_ms);
   std::printf("  %-28s %9.1f ms\n", "single + multiple scattering", cloud.scattering_ms);
   for (const auto& level : cloud.scattering.levels) {
-    std::printf("    optical radius %6.2f: %8.1f ms, %zu orders", level.opticalRadius, level.total_ms, level.order_ms.size());
+    std::printf("    optical radius %6.2f: %8.1f ms, orders 2..%zu", level.opticalRadius, level.total_ms, level.order_ms.size() + 1);
     if (level.tailRatio > 0) std::printf(" + geometric tail (ratio %.4f)", level.tailRatio);
     std::printf("\n      per order (from 2):");
     for (double ms : level.order_ms) std::printf(" %.0f", ms);
