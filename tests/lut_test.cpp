@@ -482,3 +482,48 @@ TEST(CloudLutCache, WarmLoadIsIdenticalAndCorruptionRecomputes) {
 
 }  // namespace
 }  // namespace cumulus::lut
+
+namespace cumulus::lut {
+namespace {
+
+TEST(OpticalDepth, RotationAboutTheVerticalIsAnAzimuthOffset) {
+  // The LUT of the particle turned by alpha about +Y equals the reference LUT looked up with
+  // odRotateUnit(., alpha). alpha = 3 start-azimuth texels, so both sides sit on texel centres;
+  // the rotated particle is sampled from the analytic density (a new volume), so trilinear
+  // resampling of the 48^3 volume bounds the difference.
+  ParticleSettings s;
+  s.volumeSize = 48;
+  const glm::ivec4 size{8, 16, 8, 16};
+  const double alpha = 3.0 * 2.0 * kPi / size.y;
+  const DensityVolume ref0 = makeDensityVolume(s);
+  DensityVolume turned = ref0;
+  for (int z = 0; z < s.volumeSize; ++z)
+    for (int y = 0; y < s.volumeSize; ++y)
+      for (int x = 0; x < s.volumeSize; ++x) {
+        const glm::dvec3 p = (glm::dvec3(x, y, z) + 0.5) / double(s.volumeSize) * 2.0 - 1.0;
+        // Density of the turned particle at p = reference density at p turned back. Turning
+        // by +alpha increases atan(z, x) by alpha.
+        const double c = std::cos(-alpha), sn = std::sin(-alpha);
+        const glm::dvec3 q(c * p.x - sn * p.z, p.y, sn * p.x + c * p.z);
+        turned.values[(size_t(z) * s.volumeSize + y) * s.volumeSize + x] = float(particleDensity(s, q));
+      }
+  const OpticalDepthLut a = computeOpticalDepth(ref0, size, 48), b = computeOpticalDepth(turned, size, 48);
+  constexpr double kResampleTolerance = 0.03;
+  double worst = 0.0;
+  for (int d = 0; d < size.w; ++d)
+    for (int c = 0; c < size.z; ++c)
+      for (int bb = 0; bb < size.y; ++bb)
+        for (int aa = 0; aa < size.x; ++aa) {
+          const glm::dvec4 unit((aa + 0.5) / size.x, (bb + 0.5) / size.y, (c + 0.5) / size.z, (d + 0.5) / size.w);
+          const double viaOffset = a.interpolate(ref::odRotateUnit(unit, alpha)).x;
+          worst = std::max(worst, std::abs(viaOffset - b.texels[b.index(aa, bb, c, d)].x));
+        }
+  EXPECT_LT(worst, kResampleTolerance);
+  // And the offset is not a no-op: without it the tables differ by much more.
+  double unrotated = 0.0;
+  for (size_t i = 0; i < a.texels.size(); ++i) unrotated = std::max(unrotated, double(std::abs(a.texels[i].x - b.texels[i].x)));
+  EXPECT_GT(unrotated, 3.0 * worst);
+}
+
+}  // namespace
+}  // namespace cumulus::lut

@@ -51,6 +51,16 @@ CUMULUS_FN Vec4 odUnitFromAngles(Vec4 angles) {
               angles.w / (2.0 * PARTICLE_PI));
 }
 
+// A particle turned by `rotation` radians about its local vertical +Y (turning +X towards +Z,
+// the direction in which the start azimuth atan(z, x) grows) is looked up at the start azimuth
+// minus the rotation; the tangent frame turns with the particle, so c and d are unchanged.
+// `unit`: odUnitFromAngles coordinates of the ray in the particle's unturned frame; the result
+// addresses the reference particle (OpticalDepth.RotationAboutTheVerticalIsAnAzimuthOffset).
+CUMULUS_FN Vec4 odRotateUnit(Vec4 unit, Real rotation) {
+  Real b = unit.y - rotation / (2.0 * PARTICLE_PI);
+  return Vec4(unit.x, b - floor(b), unit.z, unit.w);
+}
+
 // Angles of the centre of texel (i, j, k, l) of a LUT of size n.
 CUMULUS_FN Vec4 odTexelAngles(IVec4 t, IVec4 n) {
   return Vec4(PARTICLE_PI * (Real(t.x) + 0.5) / Real(n.x), 2.0 * PARTICLE_PI * (Real(t.y) + 0.5) / Real(n.y),
