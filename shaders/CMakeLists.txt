@@ -14,6 +14,9 @@ set(CUMULUS_SHADER_SOURCES
   test/spin.comp
   lut/lookup_test.comp
   lut/particle.comp
+  clouds/particles.vert
+  clouds/particles.frag
+  clouds/composite.comp
 )
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/spv)

@@ -35,7 +35,10 @@ Renderer& renderer() {
   static std::unique_ptr<Renderer> r = [] {
     RendererOptions o;
     o.vulkan = test::validatedOptions();
-    o.useCache = false;  // goldens never depend on what a cache holds
+    // The reference-particle tables take ~40 s to compute; they are cached in the build tree.
+    // Cached tables are bit-identical to computed ones (CloudLutCache.* tests), so no golden
+    // depends on what the cache holds.
+    o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
     auto made = Renderer::create(o);
     if (!made) {
       std::fprintf(stderr, "cannot create the renderer: %s\n", made.error().message.c_str());
@@ -182,19 +185,13 @@ TEST(GoldenSky, SameRequestSameBytes) {
 }
 
 // ---- single reference particles through the run-time LUT shading path
-// The reference-size tables take ~40 s to compute on 2 cores; they are cached in the build tree
-// (a warm run loads them in ~0.1 s).
 const lut::CloudLutTables& particleTables() {
-  static const lut::CloudLutTables tables = [] {
-    const BlobCache cache(std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache");
-    auto t = lut::loadOrComputeCloudLuts(lut::CloudLutSettings{}, &cache, nullptr);
-    if (!t) {
-      std::fprintf(stderr, "cannot compute the cloud LUTs: %s\n", t.error().message.c_str());
-      std::abort();
-    }
-    return std::move(t).value();
-  }();
-  return tables;
+  auto t = renderer().cloudLuts();
+  if (!t) {
+    std::fprintf(stderr, "cannot compute the cloud LUTs: %s\n", t.error().message.c_str());
+    std::abort();
+  }
+  return **t;
 }
 
 image::FloatImage renderParticle(double sigma, glm::dvec3 toSun) {
@@ -250,5 +247,29 @@ TEST(GoldenParticle, FrontAndBackLitSpheres) {
     }
   }
 }
+// ---- the cloud frame (first stage: particles, LUT shading, back-to-front blending)
+TEST(GoldenClouds, CumulusLayer) {
+  for (const std::string name : {"clouds_midday", "clouds_backlit"}) {
+    const RenderRequest req = loadScene(name);
+    const image::FloatImage img = render(req);
+    ASSERT_FALSE(img.empty());
+    EXPECT_GT(renderer().lastParticleCount(), 100u);
+    checkGolden(name, img);
+    for (float v : img.rgba) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f);
+    // Clouds are there: the same scene without them differs over a good part of the sky.
+    RenderRequest clear = req;
+    clear.clouds.coverage = 0.0;
+    const image::FloatImage sky = render(clear);
+    int changed = 0;
+    for (int y = 0; y < kHeight / 2; ++y)
+      for (int x = 0; x < kWidth; ++x)
+        if (std::abs(luminance(at(img, x, y)) - luminance(at(sky, x, y))) > 0.05 * luminance(at(sky, x, y))) ++changed;
+    EXPECT_GT(changed, kWidth * kHeight / 20) << name;
+    // Same request, same bytes, also with clouds.
+    const image::FloatImage again = render(req);
+    EXPECT_EQ(std::memcmp(again.rgba.data(), img.rgba.data(), img.rgba.size() * sizeof(float)), 0);
+  }
+}
+
 }  // namespace
 }  // namespace cumulus

@@ -127,7 +127,7 @@ TEST(ParseRequest, ValuesReachTheirStructMembers) {
 // -------------------------------------------------------------------------------- errors
 
 TEST(ParseRequest, UnknownTopLevelKeyIsNamed) {
-  expectOnlyErrorOn(parseText(R"({"clouds":{}})"), "clouds");
+  expectOnlyErrorOn(parseText(R"({"weather":{}})"), "weather");
 }
 
 TEST(ParseRequest, UnknownNestedKeyIsNamedWithDottedPath) {
@@ -386,6 +386,7 @@ const char* jsonType(FieldKind k) {
     case FieldKind::Integer: return "integer";
     case FieldKind::Boolean: return "boolean";
     case FieldKind::String: return "string";
+    case FieldKind::Vec2: return "array";
     case FieldKind::Vec3: return "array";
   }
   return "?";
@@ -428,6 +429,11 @@ TEST(RequestJsonSchema, DescribesEverySchemaFieldWithTypeRangeAndDefault) {
         case FieldKind::String:
           EXPECT_EQ(p["enum"].get<std::vector<std::string>>(), f.choices);
           EXPECT_NE(std::find(f.choices.begin(), f.choices.end(), p["default"].get<std::string>()), f.choices.end());
+          break;
+        case FieldKind::Vec2:
+          EXPECT_EQ(p["minItems"], 2);
+          EXPECT_EQ(p["maxItems"], 2);
+          EXPECT_EQ(p["items"]["type"], "number");
           break;
         case FieldKind::Vec3:
           EXPECT_EQ(p["minItems"], 3);

@@ -197,26 +197,12 @@ void Atmosphere::recordAerial(VkCommandBuffer cmd, vk::GpuTimer* timer) {
 }
 
 void Atmosphere::recordSky(VkCommandBuffer cmd, const vk::Image& target, vk::GpuTimer* timer) {
-  const vk::Extent3 e = target.extent();
   if (timer) timer->begin(cmd, "atmosphere.sky");
   // Earlier reads or writes of the target (a previous frame, a readback) finish first.
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
               VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT);
-  VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-  color.imageView = target.view();
-  color.imageLayout = VK_IMAGE_LAYOUT_GENERAL;
-  color.loadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;  // every pixel is written
-  color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
-  VkRenderingInfo ri{VK_STRUCTURE_TYPE_RENDERING_INFO};
-  ri.renderArea = {{0, 0}, {e.width, e.height}};
-  ri.layerCount = 1;
-  ri.colorAttachmentCount = 1;
-  ri.pColorAttachments = &color;
-  vkCmdBeginRendering(cmd, &ri);
-  VkViewport vp{0.0f, 0.0f, float(e.width), float(e.height), 0.0f, 1.0f};
-  VkRect2D sc{{0, 0}, {e.width, e.height}};
-  vkCmdSetViewport(cmd, 0, 1, &vp);
-  vkCmdSetScissor(cmd, 0, 1, &sc);
+  // Every pixel is written.
+  vk::beginColorRendering(cmd, target, VK_ATTACHMENT_LOAD_OP_DONT_CARE);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.pipeline());
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.layout(), 0, 1, &skySet_, 0, nullptr);
   vkCmdDraw(cmd, 3, 1, 0, 0);

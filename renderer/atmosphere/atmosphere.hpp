@@ -49,6 +49,8 @@ class Atmosphere {
   const vk::Image& skyView() const { return skyView_; }
   const vk::Image& aerialInscatter() const { return aerialInscatter_; }
   const vk::Image& aerialTransmittance() const { return aerialTransmittance_; }
+  const vk::Buffer& paramsBuffer() const { return paramsBuffer_; }  // uniform AtmosphereParams
+  const vk::Buffer& frameBuffer() const { return frameBuffer_; }    // uniform SkyFrameParams
 
   static constexpr VkFormat kFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
 

@@ -6,6 +6,8 @@
 #include "common/geometry.hpp"
 #include "core/version.hpp"
 
+#include <glm/gtc/matrix_transform.hpp>
+
 namespace cumulus {
 
 Result<std::unique_ptr<Renderer>> Renderer::create(const RendererOptions& options) {
@@ -55,6 +57,31 @@ atmosphere::gpu::SkyFrameParams Renderer::frameParams(const RenderRequest& reque
   return f;
 }
 
+Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
+  clouds::CloudSettings c;
+  c.coverage = r.clouds.coverage;
+  c.density = r.clouds.density;
+  c.baseAltitude_m = r.clouds.base_altitude_m;
+  c.thickness_m = r.clouds.thickness_m;
+  c.wind_mps = r.clouds.wind_mps;
+  c.time_s = r.clouds.time_s;
+  c.seed = uint64_t(r.clouds.seed);
+  CUMULUS_ASSIGN(c.quality, clouds::qualityPreset(r.clouds.quality));
+  c.planetRadius_m = r.atmosphere.planetRadius_m;
+  return c;
+}
+
+namespace {
+// Camera-relative view-projection (Vulkan clip space: y down, depth 0..1). Depth only clips.
+glm::mat4 clipFromView(const RenderRequest& r) {
+  const CameraBasis b = cameraBasis(r.camera.heading_deg, r.camera.pitch_deg, r.camera.roll_deg);
+  const glm::dmat4 view = glm::lookAtRH(glm::dvec3(0.0), b.forward, b.up);
+  glm::dmat4 proj = glm::perspectiveRH_ZO(radians(r.camera.vfov_deg), double(r.output.width) / r.output.height, 1.0, 1e6);
+  proj[1][1] *= -1.0;
+  return glm::mat4(proj * view);
+}
+}  // namespace
+
 Result<RenderOutput> Renderer::render(const RenderRequest& request) {
   const auto start = std::chrono::steady_clock::now();
   RenderOutput out;
@@ -66,13 +93,48 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
                                               VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
   }
   atmosphere_->setFrame(frameParams(request));
+  const bool withClouds = request.clouds.coverage > 0.0;
+  particleCount_ = 0;
+  if (withClouds) {
+    CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
+    CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
+    if (!cloudTextures_) {
+      CUMULUS_ASSIGN(auto tex, lut::CloudLutTextures::create(*ctx_, *tables));
+      cloudTextures_ = std::move(tex);
+    }
+    if (!cloudPass_) {
+      CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_));
+    }
+    const auto particles = clouds::buildParticles(cs, request.camera.position_m);
+    particleCount_ = particles.size();
+    lut::gpu::CloudFrameParams cf{};
+    const glm::mat4 m = clipFromView(request);
+    cf.clipFromView0 = m[0];
+    cf.clipFromView1 = m[1];
+    cf.clipFromView2 = m[2];
+    cf.clipFromView3 = m[3];
+    const glm::dvec3 sun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
+    cf.toSun = glm::vec4(glm::vec3(sun), 0.9f);
+    cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
+    cf.scatSize = glm::vec4(tables->scattering.size);
+    cf.odSize = glm::vec4(tables->opticalDepth.size);
+    CUMULUS_TRY(cloudPass_->upload(particles, cf, size));
+    if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
+      final_ = vk::Image();
+      CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));
+    }
+  }
+  Status recorded;
   CUMULUS_TRY(ctx_->submitAndWait([&](VkCommandBuffer cmd) {
     timer_.reset(cmd);
     atmosphere_->recordSkyView(cmd, &timer_);
+    if (withClouds) atmosphere_->recordAerial(cmd, &timer_);
     atmosphere_->recordSky(cmd, target_, &timer_);
+    if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, target_, final_, &timer_);
   }));
+  CUMULUS_TRY(recorded);
   CUMULUS_ASSIGN(out.passes, timer_.results(*ctx_));
-  CUMULUS_ASSIGN(auto bytes, target_.readback(*ctx_));
+  CUMULUS_ASSIGN(auto bytes, (withClouds ? final_ : target_).readback(*ctx_));
   out.image = image::FloatImage(int(size.width), int(size.height));
   std::memcpy(out.image.rgba.data(), bytes.data(), std::min(bytes.size(), out.image.rgba.size() * sizeof(float)));
   out.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

@@ -9,6 +9,9 @@
 #include "common/blob_cache.hpp"
 #include "core/request.hpp"
 #include "image/image.hpp"
+#include "clouds/cloud_pass.hpp"
+#include "clouds/field.hpp"
+#include "lut/cloud_lut_gpu.hpp"
 #include "lut/cloud_luts.hpp"
 #include "vk/context.hpp"
 #include "vk/timer.hpp"
@@ -49,6 +52,8 @@ class Renderer {
 
   // The per-frame parameters of the sky passes for a request.
   static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request);
+  // The cloud field settings of a request.
+  static Result<clouds::CloudSettings> cloudSettings(const RenderRequest& request);
 
  private:
   Renderer() = default;
@@ -56,6 +61,13 @@ class Renderer {
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;
   std::optional<uint64_t> cloudLutKey_;
+  std::optional<lut::CloudLutTextures> cloudTextures_;
+  std::unique_ptr<clouds::CloudPass> cloudPass_;
+  vk::Image final_;
+  size_t particleCount_ = 0;
+
+ public:
+  size_t lastParticleCount() const { return particleCount_; }  // particles drawn by the last render
   std::optional<lut::CloudLutTables> cloudLuts_;
   vk::Image target_;
   vk::GpuTimer timer_;

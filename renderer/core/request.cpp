@@ -83,6 +83,22 @@ FieldSpec vec3(std::string name, std::string description, double lo, double hi, 
   return f;
 }
 
+template <class Ref>
+FieldSpec vec2(std::string name, std::string description, double lo, double hi, Ref ref) {
+  FieldSpec f;
+  f.name = std::move(name);
+  f.kind = FieldKind::Vec2;
+  f.description = std::move(description);
+  f.minimum = lo;
+  f.maximum = hi;
+  f.get = [ref](const RenderRequest& r) {
+    const glm::dvec2& v = ref(const_cast<RenderRequest&>(r));
+    return ojson::array({v.x, v.y});
+  };
+  f.set = [ref](RenderRequest& r, const json& v) { ref(r) = glm::dvec2(v[0].get<double>() + 0.0, v[1].get<double>() + 0.0); };
+  return f;
+}
+
 #define REF(member) [](RenderRequest& r) -> auto& { return r.member; }
 
 std::vector<SectionSpec> buildSchema() {
@@ -125,6 +141,19 @@ std::vector<SectionSpec> buildSchema() {
                    num("solar_irradiance_scale", "Multiplier of the solar spectral irradiance.", 0.0, 1e3,
                        REF(atmosphere.solarIrradianceScale)),
                }});
+  s.push_back({"clouds", "The cumulus layer (coverage 0: none).",
+               {
+                   num("coverage", "Fraction of the sky the clouds cover, 0..1 (0: no clouds).", 0.0, 1.0,
+                       REF(clouds.coverage)),
+                   num("density", "Multiplier of the particles' extinction.", 0.05, 20.0, REF(clouds.density)),
+                   num("base_altitude_m", "Altitude of the flat cloud bases.", 500.0, 10000.0, REF(clouds.base_altitude_m)),
+                   num("thickness_m", "Thickness of the cloud layer.", 100.0, 1500.0, REF(clouds.thickness_m)),
+                   vec2("wind_mps", "Wind (east, north) in m/s; moves the clouds with time_s.", -100.0, 100.0,
+                        REF(clouds.wind_mps)),
+                   num("time_s", "Time in seconds (the clouds drift with the wind).", 0.0, 1e7, REF(clouds.time_s)),
+                   integer("seed", "Seed of the cloud field (same seed, same clouds).", 0, 2147483647, REF(clouds.seed)),
+                   choice("quality", "Particle grid preset.", {"draft", "normal", "high"}, REF(clouds.quality)),
+               }});
   s.push_back({"output", "Image size and encoding.",
                {
                    integer("width", "Image width in pixels.", 1, 16384, REF(output.width)),
@@ -152,6 +181,7 @@ std::string kindName(const FieldSpec& f) {
       return s;
     }
     case FieldKind::Boolean: return "true or false";
+    case FieldKind::Vec2: return "an array of 2 numbers in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
     case FieldKind::Vec3: return "an array of 3 numbers in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
     case FieldKind::String: {
       std::string s = "one of";
@@ -188,8 +218,9 @@ std::string check(const FieldSpec& f, const json& v) {
       for (const auto& c : f.choices)
         if (v.get<std::string>() == c) return "";
       return rule;
+    case FieldKind::Vec2:
     case FieldKind::Vec3:
-      if (!v.is_array() || v.size() != 3) return rule;
+      if (!v.is_array() || v.size() != (f.kind == FieldKind::Vec2 ? 2u : 3u)) return rule;
       for (const auto& e : v)
         if (!finiteInRange(e, f.minimum, f.maximum)) return rule;
       return "";
@@ -311,11 +342,12 @@ ojson requestJsonSchema() {
           break;
         case FieldKind::Boolean: p["type"] = "boolean"; break;
         case FieldKind::String: p["type"] = "string"; p["enum"] = f.choices; break;
+        case FieldKind::Vec2:
         case FieldKind::Vec3:
           p["type"] = "array";
           p["items"] = {{"type", "number"}, {"minimum", f.minimum}, {"maximum", f.maximum}};
-          p["minItems"] = 3;
-          p["maxItems"] = 3;
+          p["minItems"] = f.kind == FieldKind::Vec2 ? 2 : 3;
+          p["maxItems"] = f.kind == FieldKind::Vec2 ? 2 : 3;
           break;
       }
       fp[f.name] = std::move(p);

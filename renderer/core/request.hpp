@@ -38,10 +38,22 @@ struct OutputRequest {
   bool dither = true;
 };
 
+struct CloudsRequest {
+  double coverage = 0.0;  // 0: no clouds (the default while the cloud frame is young)
+  double density = 1.0;
+  double base_altitude_m = 1500.0;
+  double thickness_m = 800.0;
+  glm::dvec2 wind_mps{5.0, 0.0};  // (east, north)
+  double time_s = 0.0;
+  int seed = 1;
+  std::string quality = "normal";
+};
+
 struct RenderRequest {
   CameraRequest camera;
   SunRequest sun;
   atmosphere::AtmosphereSettings atmosphere;
+  CloudsRequest clouds;
   OutputRequest output;
 };
 
@@ -67,7 +79,7 @@ ParseOutcome parseRequest(const nlohmann::json& body);
 nlohmann::ordered_json canonicalJson(const RenderRequest& request);
 
 // ---- the schema
-enum class FieldKind { Number, Integer, Boolean, String, Vec3 };
+enum class FieldKind { Number, Integer, Boolean, String, Vec2, Vec3 };
 
 struct FieldSpec {
   std::string name;

@@ -59,7 +59,8 @@ Result<Program> Program::compute(Context& ctx, std::string_view shader, std::spa
 }
 
 Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, std::string_view fragmentShader,
-                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat) {
+                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat,
+                                  const GraphicsState& state) {
   Program p;
   p.bindPoint_ = VK_PIPELINE_BIND_POINT_GRAPHICS;
   p.stages_ = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
@@ -77,12 +78,21 @@ Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, s
   vp.scissorCount = 1;
   VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
   rs.polygonMode = VK_POLYGON_MODE_FILL;
-  rs.cullMode = VK_CULL_MODE_NONE;
+  rs.cullMode = state.cullMode;
   rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
   rs.lineWidth = 1.0f;
   VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
   ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
   VkPipelineColorBlendAttachmentState att{};
+  if (state.premultipliedBlend) {
+    att.blendEnable = VK_TRUE;
+    att.srcColorBlendFactor = VK_BLEND_FACTOR_ONE;
+    att.dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    att.colorBlendOp = VK_BLEND_OP_ADD;
+    att.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+    att.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    att.alphaBlendOp = VK_BLEND_OP_ADD;
+  }
   att.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
   VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
   cb.attachmentCount = 1;
@@ -185,6 +195,25 @@ Result<UniqueSampler> createLinearSampler(Context& ctx, VkSamplerAddressMode u, 
   VkSampler sampler;
   VK_TRY(vkCreateSampler(ctx.device(), &ci, nullptr, &sampler), "vkCreateSampler");
   return UniqueSampler(ctx.device(), sampler);
+}
+
+void beginColorRendering(VkCommandBuffer cmd, const Image& target, VkAttachmentLoadOp load) {
+  const Extent3 e = target.extent();
+  VkRenderingAttachmentInfo color{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+  color.imageView = target.view();
+  color.imageLayout = VK_IMAGE_LAYOUT_GENERAL;
+  color.loadOp = load;  // the clear value is zero
+  color.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+  VkRenderingInfo ri{VK_STRUCTURE_TYPE_RENDERING_INFO};
+  ri.renderArea = {{0, 0}, {e.width, e.height}};
+  ri.layerCount = 1;
+  ri.colorAttachmentCount = 1;
+  ri.pColorAttachments = &color;
+  vkCmdBeginRendering(cmd, &ri);
+  VkViewport vp{0.0f, 0.0f, float(e.width), float(e.height), 0.0f, 1.0f};
+  VkRect2D sc{{0, 0}, {e.width, e.height}};
+  vkCmdSetViewport(cmd, 0, 1, &vp);
+  vkCmdSetScissor(cmd, 0, 1, &sc);
 }
 
 void dispatch(VkCommandBuffer cmd, const Program& program, VkDescriptorSet set, const void* push, uint32_t pushBytes,

@@ -16,6 +16,13 @@ struct BindingDecl {
   VkDescriptorType type;
 };
 
+// Fixed-function choices of a graphics pipeline.
+struct GraphicsState {
+  VkCullModeFlags cullMode = VK_CULL_MODE_NONE;
+  // Premultiplied-alpha "over", drawn back to front: dst = src + (1 - src.a) dst (all channels).
+  bool premultipliedBlend = false;
+};
+
 class Program {
  public:
   // A compute pipeline from shaders/<shader> (for example "atmosphere/transmittance.comp").
@@ -24,7 +31,8 @@ class Program {
   // A graphics pipeline drawing non-indexed triangles with no vertex input (vertex pulling),
   // one colour attachment of `colorFormat`, no depth, no blending; rendered with dynamic rendering.
   static Result<Program> graphics(Context& ctx, std::string_view vertexShader, std::string_view fragmentShader,
-                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat);
+                                  std::span<const BindingDecl> bindings, uint32_t pushConstantBytes, VkFormat colorFormat,
+                                  const GraphicsState& state = {});
 
   Program() = default;
   Program(Program&&) noexcept = default;
@@ -77,6 +85,11 @@ class DescriptorArena {
  private:
   UniqueDescriptorPool pool_;
 };
+
+// Begins dynamic rendering into one colour attachment of `target` (GENERAL layout, cleared to
+// zero or its contents kept as `load` says, always stored) with a viewport and scissor
+// covering it. End with vkCmdEndRendering.
+void beginColorRendering(VkCommandBuffer cmd, const Image& target, VkAttachmentLoadOp load);
 
 // Binds `program` and its set, pushes `push` (if any) and dispatches enough groups to cover
 // `threads` with the given local size.

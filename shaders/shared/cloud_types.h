@@ -12,3 +12,25 @@ struct ParticleRenderParams {
   Vec4 toSun;             // xyz unit direction towards the sun
   Vec4 scatSize;          // scattering LUT size (start zenith, view azimuth, view zenith, levels)
 };
+
+// One cloud particle: an ellipsoid with axes axisX/Y/Z (unit, world) and radii in their w,
+// centred at centre_m (relative to the camera, so float keeps centimetres at 50 km).
+struct CloudParticle {
+  Vec4 centre_m;  // xyz camera-relative; w = extinction sigma_t per m (density x fade weight)
+  Vec4 axisX;     // xyz unit; w = radius in m
+  Vec4 axisY;     // xyz unit, the local vertical; w = radius in m
+  Vec4 axisZ;     // xyz unit; w = radius in m
+  Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, zw unused
+};
+
+// Per-frame inputs of the cloud particle pass.
+struct CloudFrameParams {
+  Vec4 clipFromView0;  // rows 0..3 of the camera-relative view-projection matrix (column-major
+  Vec4 clipFromView1;  // mat4 in GLSL: these are its columns)
+  Vec4 clipFromView2;
+  Vec4 clipFromView3;
+  Vec4 toSun;          // xyz unit towards the sun; w = g of the sun's phase
+  Vec4 lut;            // x = scattering optical radius of level 0, y = ambient scale, zw unused
+  Vec4 scatSize;       // scattering LUT size
+  Vec4 odSize;         // optical-depth LUT size
+};

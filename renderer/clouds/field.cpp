@@ -1,0 +1,159 @@
+#include "clouds/field.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lut/noise.hpp"
+
+namespace cumulus::clouds {
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+double smoothstep(double e0, double e1, double x) {
+  const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
+  return t * t * (3.0 - 2.0 * t);
+}
+// A stable hash of integers (splitmix64 finaliser): per-cell randomness that does not depend
+// on iteration order, threads or the camera.
+uint64_t mix(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+double unit(uint64_t h) { return double(h >> 11) * (1.0 / 9007199254740992.0); }
+// Base extinction of cloud particles: with radii of 100-600 m, optical radii 2-30, the range
+// of the scattering LUT's levels (cumulus: ~0.02-0.1 per m).
+constexpr double kSigmaBase_per_m = 0.03;
+}  // namespace
+
+Result<Quality> qualityPreset(const std::string& name) {
+  Quality q;
+  if (name == "draft") {
+    q.rings = 4;
+    q.innerCellSize_m = 400.0;
+    q.cellsPerSide = 12;
+    q.layersPerCell = 1;
+    q.cutoffDistance_m = 30000.0;
+  } else if (name == "normal") {
+    // the defaults
+  } else if (name == "high") {
+    q.rings = 6;
+    q.innerCellSize_m = 200.0;
+    q.cellsPerSide = 20;
+    q.layersPerCell = 3;
+    q.cutoffDistance_m = 60000.0;
+  } else {
+    return makeError(ErrorKind::InvalidArgument, "unknown quality preset '" + name + "' (draft, normal, high)");
+  }
+  return q;
+}
+
+double coverageAt(const CloudSettings& s, glm::dvec2 xz) {
+  const lut::TileableNoise noise(s.seed);  // a 256-entry shuffle: microseconds, per call is fine
+  // Advected: the field moves with the wind (x east = +X, north = -Z).
+  const glm::dvec2 p = xz - glm::dvec2(s.wind_mps.x, -s.wind_mps.y) * s.time_s;
+  // Two scales: cloud groups (12 km) and single clouds (3 km). The noise tiles every 256
+  // lattice cells, i.e. every 768 km: far beyond the cut-off.
+  const double groups = noise.fbm01(glm::dvec3(p / 12000.0, 0.5), 256, 3);
+  const double singles = noise.fbm01(glm::dvec3(p / 3000.0, 7.5), 256, 3);
+  const double v = 0.45 * groups + 0.55 * singles;
+  // Threshold so that coverage 0 clears the sky and 1 fills it; the fBm is ~N(0.5, 0.1).
+  const double threshold = 0.5 + 0.25 * (0.5 - s.coverage) * 2.0;
+  return smoothstep(threshold - 0.04, threshold + 0.06, v);
+}
+
+double ringWeight(const Quality& q, int ring, double d, double distance) {
+  auto half = [&](int k) { return 0.5 * q.cellsPerSide * q.innerCellSize_m * std::pow(2.0, k); };
+  auto cell = [&](int k) { return q.innerCellSize_m * std::pow(2.0, k); };
+  double w = 1.0;
+  // The band where ring k-1 hands over to ring k: one ring-k cell wide, inside what ring k-1
+  // covers wherever its snapped centre is (at most half a ring-k cell from the camera).
+  if (ring > 0) {
+    const double outer = half(ring - 1) - 0.5 * cell(ring);
+    w *= smoothstep(outer - cell(ring), outer, d);
+  }
+  if (ring < q.rings - 1) {
+    const double outer = half(ring) - 0.5 * cell(ring + 1);
+    w *= 1.0 - smoothstep(outer - cell(ring + 1), outer, d);
+  }
+  w *= 1.0 - smoothstep(0.8 * q.cutoffDistance_m, q.cutoffDistance_m, distance);
+  return w;
+}
+
+std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cam) {
+  struct Item {
+    lut::gpu::CloudParticle p;
+    double distance;
+    uint64_t key;
+  };
+  std::vector<Item> items;
+  const Quality& q = s.quality;
+  const double R = s.planetRadius_m;
+  const glm::dvec3 planetCentre(0.0, -R, 0.0);
+  const int n = q.cellsPerSide;
+  const int L = std::max(1, q.layersPerCell);
+  for (int ring = 0; ring < q.rings; ++ring) {
+    const double c = q.innerCellSize_m * std::pow(2.0, ring);
+    // Snapped to twice the cell size, so the next ring's cells align with this ring's square.
+    const glm::dvec2 centre = glm::round(glm::dvec2(cam.x, cam.z) / (2.0 * c)) * (2.0 * c);
+    for (int j = -n / 2; j < n / 2; ++j)
+      for (int i = -n / 2; i < n / 2; ++i) {
+        const glm::dvec2 cellCentre = centre + (glm::dvec2(i, j) + 0.5) * c;
+        const glm::dvec2 rel = cellCentre - glm::dvec2(cam.x, cam.z);
+        const double cheb = std::max(std::abs(rel.x), std::abs(rel.y));
+        const double dist = glm::length(rel);
+        const double w = ringWeight(q, ring, cheb, dist);
+        if (w <= 0.0) continue;
+        const double cov = coverageAt(s, cellCentre);
+        if (cov < 0.02) continue;
+        // World cell index: the same world cell gets the same particles from any camera.
+        const int64_t ix = int64_t(std::llround(cellCentre.x / c - 0.5)), iz = int64_t(std::llround(cellCentre.y / c - 0.5));
+        for (int layer = 0; layer < L; ++layer) {
+          const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
+          const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
+          const double h5 = unit(mix(key + 5));
+          // Upper layers are smaller and present only where the coverage is high (towers).
+          const double layerCov = cov - 0.35 * layer;
+          if (layerCov <= 0.02) continue;
+          const double size = 0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0));
+          const double rh = c * (0.55 + 0.25 * h1) * size * (1.0 - 0.2 * layer);
+          const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
+          const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (0.5 * c);
+          const glm::dvec2 xz = cellCentre + jitter;
+          // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
+          // at the base altitude; upper layers sit on it.
+          const double cutLocal = -0.4;
+          const double altitude = s.baseAltitude_m + rv * 0.4 + layer * 0.7 * rv;
+          const double horiz2 = xz.x * xz.x + xz.y * xz.y;
+          const double y = std::sqrt(std::max((R + altitude) * (R + altitude) - horiz2, 0.0)) - R;
+          const glm::dvec3 worldCentre(xz.x, y, xz.y);
+          const glm::dvec3 up = glm::normalize(worldCentre - planetCentre);
+          const double rot = 2.0 * kPi * h5;
+          // A horizontal frame rotated by rot about the local vertical.
+          glm::dvec3 east = glm::normalize(glm::cross(up, glm::dvec3(0.0, 0.0, 1.0)));
+          glm::dvec3 south = glm::cross(east, up);
+          const glm::dvec3 ax = east * std::cos(rot) + south * std::sin(rot);
+          const glm::dvec3 az = glm::cross(ax, up);
+          lut::gpu::CloudParticle p{};
+          const glm::dvec3 relCentre = worldCentre - cam;
+          p.centre_m = glm::vec4(glm::vec3(relCentre), float(kSigmaBase_per_m * s.density * w));
+          p.axisX = glm::vec4(glm::vec3(ax), float(rh));
+          p.axisY = glm::vec4(glm::vec3(up), float(rv));
+          p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
+          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);
+          items.push_back({p, glm::length(relCentre), key});
+        }
+      }
+  }
+  // Back to front; equal distances (rare) ordered by the per-particle key: deterministic.
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+    if (a.distance != b.distance) return a.distance > b.distance;
+    return a.key < b.key;
+  });
+  std::vector<lut::gpu::CloudParticle> out;
+  out.reserve(items.size());
+  for (const auto& it : items) out.push_back(it.p);
+  return out;
+}
+
+}  // namespace cumulus::clouds

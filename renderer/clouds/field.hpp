@@ -1,0 +1,49 @@
+#pragma once
+// The cloud field of one frame, on the CPU: camera-centred rings of cells on the cloud-layer
+// sphere, the coverage field, and the particles the cells spawn, sorted back to front.
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "common/result.hpp"
+#include "lut/cloud_lut_gpu.hpp"
+
+namespace cumulus::clouds {
+
+struct Quality {
+  int rings = 5;                  // each ring's cells twice the size of the previous ring's
+  double innerCellSize_m = 300.0;
+  int cellsPerSide = 16;          // of each ring's square (a multiple of 4)
+  int layersPerCell = 2;          // stacked particles per cell
+  double cutoffDistance_m = 40000.0;  // particles fade out over the last 20 % of it
+};
+Result<Quality> qualityPreset(const std::string& name);  // "draft", "normal", "high"
+
+struct CloudSettings {
+  double coverage = 0.5;           // 0..1: fraction of the sky the coverage field lets through
+  double density = 1.0;            // multiplies the particles' extinction
+  double baseAltitude_m = 1500.0;  // flat cloud bases
+  double thickness_m = 800.0;      // of the layer
+  glm::dvec2 wind_mps{5.0, 0.0};   // moves the coverage field: (east, north) in m/s
+  double time_s = 0.0;
+  uint64_t seed = 1;
+  Quality quality;
+  double planetRadius_m = 6360e3;
+};
+
+// Coverage in [0, 1] at a horizontal world position (x east, z south): two octaves groups of
+// seeded fBm (large cloud groups, single clouds), advected by the wind, thresholded so that a
+// fraction ~coverage of the plane is covered.
+double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
+
+// Every particle of the frame for a camera at cameraPosition_m (world), as GPU structs relative
+// to the camera, sorted back to front (farthest first; ties by a stable per-particle key).
+std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cameraPosition_m);
+
+// The fade weight of a particle of ring `ring` whose centre is at horizontal camera-relative
+// Chebyshev distance d_m: 1 inside the ring's own band, ramping against the neighbouring rings
+// (so that crossing a ring boundary never pops), and to 0 at the cut-off distance.
+double ringWeight(const Quality& q, int ring, double chebyshev_m, double distance_m);
+
+}  // namespace cumulus::clouds

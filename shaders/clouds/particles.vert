@@ -1,0 +1,32 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Each particle is drawn as its oriented bounding box (36 vertices from gl_VertexIndex, no
+// vertex buffers); the light reaching it and the air between it and the camera are evaluated
+// once per particle here and passed flat.
+#include "clouds/common.glsl"
+layout(location = 0) out vec3 outViewPos;          // camera-relative position on the box
+layout(location = 1) flat out uint outParticle;
+layout(location = 2) flat out vec3 outSunLight;     // solar irradiance x transmittance at the particle
+layout(location = 3) flat out vec3 outSkyIrradiance;
+layout(location = 4) flat out vec3 outAerialTransmittance;
+layout(location = 5) flat out vec3 outAerialInscatter;
+
+const int kCubeIndex[36] = int[36](0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
+                                   2, 4, 6, 1, 3, 5, 3, 7, 5);
+void main() {
+  CloudParticle p = particles[gl_InstanceIndex];
+  int corner = kCubeIndex[gl_VertexIndex];
+  Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
+  Vec3 pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
+  outViewPos = pos;
+  outParticle = uint(gl_InstanceIndex);
+  mat4 clipFromView = mat4(cloudFrame.clipFromView0, cloudFrame.clipFromView1, cloudFrame.clipFromView2, cloudFrame.clipFromView3);
+  gl_Position = clipFromView * vec4(pos, 1.0);
+  Vec3 world = p.centre_m.xyz + frame.cameraPosition_m.xyz;
+  PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
+  outSunLight = atmosphere.solarIrradiance * light.sunTransmittance;
+  outSkyIrradiance = light.skyIrradiance;
+  AerialSample ap = aerialPerspectiveAt(frame, world);
+  outAerialTransmittance = ap.transmittance;
+  outAerialInscatter = ap.inscatter;
+}

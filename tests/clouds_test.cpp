@@ -1,0 +1,117 @@
+// The cloud field on the CPU: coverage, rings, particles, order.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <map>
+#include <tuple>
+
+#include "clouds/field.hpp"
+
+namespace cumulus::clouds {
+namespace {
+
+CloudSettings settings(double coverage) {
+  CloudSettings s;
+  s.coverage = coverage;
+  return s;
+}
+
+TEST(Coverage, MoreCoverageCoversMore) {
+  double previous = -1.0;
+  for (double c : {0.0, 0.2, 0.5, 0.9}) {
+    const CloudSettings s = settings(c);
+    double covered = 0.0;
+    for (int i = 0; i < 400; ++i) covered += coverageAt(s, {i * 173.0, i * 311.0 - 20000.0});
+    EXPECT_GT(covered, previous) << c;
+    previous = covered;
+  }
+  const CloudSettings none = settings(0.0);
+  for (int i = 0; i < 100; ++i) EXPECT_LT(coverageAt(none, {i * 500.0, 0.0}), 0.02) << "coverage 0 clears the sky";
+}
+
+TEST(Coverage, TheWindMovesTheField) {
+  CloudSettings s = settings(0.5);
+  s.wind_mps = {10.0, -4.0};  // east 10, south 4
+  CloudSettings later = s;
+  later.time_s = 120.0;
+  for (int i = 0; i < 50; ++i) {
+    const glm::dvec2 p(i * 211.0, i * 97.0);
+    // After t the field that was at p is at p + (east, -north) * t (x east, z south).
+    EXPECT_NEAR(coverageAt(later, p + glm::dvec2(10.0, 4.0) * 120.0), coverageAt(s, p), 1e-9);
+  }
+}
+
+TEST(Particles, DeterministicAndSortedBackToFront) {
+  const CloudSettings s = settings(0.6);
+  const glm::dvec3 cam(120.0, 2.0, -40.0);
+  const auto a = buildParticles(s, cam), b = buildParticles(s, cam);
+  ASSERT_GT(a.size(), 100u);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])), 0) << "same request, same particles";
+  for (size_t i = 1; i < a.size(); ++i)
+    EXPECT_GE(glm::length(glm::vec3(a[i - 1].centre_m)), glm::length(glm::vec3(a[i].centre_m)) - 1e-3f);
+  CloudSettings other = s;
+  other.seed = 2;
+  const auto c = buildParticles(other, cam);
+  EXPECT_FALSE(c.size() == a.size() && std::memcmp(c.data(), a.data(), a.size() * sizeof(a[0])) == 0)
+      << "another seed, other clouds";
+}
+
+TEST(Particles, FlatBasesAtTheBaseAltitude) {
+  const CloudSettings s = settings(0.7);
+  const glm::dvec3 cam(0.0, 2.0, 0.0);
+  for (const auto& p : buildParticles(s, cam)) {
+    if (p.extra.y < -0.99f) continue;  // upper layers are not cut
+    // The cut plane (unit-sphere y = extra.y along the local vertical) lies at the base altitude.
+    const glm::dvec3 world = glm::dvec3(glm::vec3(p.centre_m)) + cam;
+    const glm::dvec3 up(glm::vec3(p.axisY));
+    const glm::dvec3 cut = world + up * double(p.extra.y * p.axisY.w);
+    const double altitude = glm::length(cut - glm::dvec3(0.0, -s.planetRadius_m, 0.0)) - s.planetRadius_m;
+    EXPECT_NEAR(altitude, s.baseAltitude_m, 0.5);
+  }
+}
+
+// Moving the camera a little changes every particle's weight a little: no particle appears or
+// vanishes with a large weight, at ring boundaries as anywhere (a camera path across one).
+TEST(Particles, NoPoppingAlongACameraPathAcrossRingBoundaries) {
+  const CloudSettings s = settings(0.6);
+  auto weights = [&](glm::dvec3 cam) {
+    std::map<std::tuple<int, int, int, float>, float> w;  // keyed by rounded world position and size
+    for (const auto& p : buildParticles(s, cam)) {
+      const glm::dvec3 world = glm::dvec3(glm::vec3(p.centre_m)) + cam;
+      w[{int(std::lround(world.x)), int(std::lround(world.y)), int(std::lround(world.z)), p.axisX.w}] = p.centre_m.w;
+    }
+    return w;
+  };
+  // Ring 0 is 16 x 300 m: its edges, where it hands over to ring 1, are ~2.4 km out; walking
+  // 3 km in 25 m steps sweeps every particle of the inner rings across a boundary.
+  const double sigmaMax = 0.03 * s.density;
+  const double kMaxStepChange = 0.08;  // of the full extinction per 25 m step (band: 600 m)
+  auto prev = weights({0.0, 2.0, 0.0});
+  for (int step = 1; step <= 120; ++step) {
+    const auto cur = weights({25.0 * step, 2.0, 10.0 * step});
+    for (const auto& [key, w] : cur) {
+      auto it = prev.find(key);
+      const float before = it == prev.end() ? 0.0f : it->second;
+      ASSERT_LT(std::abs(w - before), kMaxStepChange * sigmaMax) << "step " << step;
+    }
+    for (const auto& [key, w] : prev) {
+      if (!cur.count(key)) {
+        ASSERT_LT(w, kMaxStepChange * sigmaMax) << "step " << step << ": a particle vanished";
+      }
+    }
+    prev = cur;
+  }
+}
+
+TEST(Quality, PresetsAndErrors) {
+  EXPECT_TRUE(qualityPreset("draft").ok());
+  EXPECT_TRUE(qualityPreset("normal").ok());
+  EXPECT_TRUE(qualityPreset("high").ok());
+  EXPECT_FALSE(qualityPreset("ultra").ok());
+  const auto d = qualityPreset("draft"), h = qualityPreset("high");
+  EXPECT_LT(d->rings * d->cellsPerSide * d->layersPerCell, h->rings * h->cellsPerSide * h->layersPerCell);
+}
+
+}  // namespace
+}  // namespace cumulus::clouds
