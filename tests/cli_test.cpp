@@ -419,6 +419,20 @@ TEST_F(Cli, ParticleRejectsBadArgumentsBeforeAnyWork) {
   EXPECT_EQ(outputs(), std::vector<std::string>{});
 }
 
+TEST_F(Cli, BenchRejectsBadArguments) {
+  EXPECT_EQ(run({"bench", "nosuch"}).exitCode, 2);
+  EXPECT_EQ(run({"bench", "--repeat", "1"}).exitCode, 2);
+  EXPECT_EQ(run({"bench", "--size", "10"}).exitCode, 2);
+}
+
+TEST_F(Cli, BenchPrintsMediansForTheSky) {
+  const RunResult r = run({"bench", "sky", "--repeat", "3", "--size", "64x36"});
+  ASSERT_EQ(r.exitCode, 0) << r.describe();
+  EXPECT_TRUE(contains(r.out, "median of 3 renders")) << r.describe();
+  EXPECT_TRUE(contains(r.out, "atmosphere.sky")) << r.describe();
+  EXPECT_TRUE(contains(r.out, "whole render")) << r.describe();
+}
+
 TEST_F(Cli, InfoShowsTheChosenDevice) {
   const RunResult r = run({"info"});
   EXPECT_EQ(r.exitCode, 0) << r.describe();

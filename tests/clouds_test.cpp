@@ -115,3 +115,61 @@ TEST(Quality, PresetsAndErrors) {
 
 }  // namespace
 }  // namespace cumulus::clouds
+
+namespace cumulus::clouds {
+namespace {
+
+lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
+  lut::gpu::CloudParticle p{};
+  p.centre_m = glm::vec4(c, sigma);
+  p.axisX = glm::vec4(1, 0, 0, r);
+  p.axisY = glm::vec4(0, 1, 0, r);
+  p.axisZ = glm::vec4(0, 0, 1, r);
+  p.extra = glm::vec4(0, -1, 1, 0);
+  return p;
+}
+
+TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {
+  // Two spheres stacked vertically, sun overhead: the lower one is in the upper one's shadow,
+  // by exactly the upper one's transmittance along the vertical chord through its centre
+  // (diameter 2r, mean density kMeanChordDensity), before smoothing.
+  const float r = 200.0f, sigma = 0.01f;
+  // 700 m apart: beyond the smoothing reach (1.5 x the summed radii), so the raw walk shows.
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma),
+                                             sphereAt({5000, 1000, 0}, r, sigma)};
+  computeLightOcclusion(ps, {0, 1, 0}, 300.0);
+  EXPECT_NEAR(ps[1].extra.z, 1.0f, 1e-6f) << "nothing above the top one";
+  EXPECT_NEAR(ps[2].extra.z, 1.0f, 1e-6f) << "nothing above the lone one";
+  const double expected = std::exp(-sigma * kMeanChordDensity * 2.0 * r);
+  EXPECT_NEAR(ps[0].extra.z, expected, 1e-4);
+  // With the sun below the horizon side (from below), the roles swap.
+  std::vector<lut::gpu::CloudParticle> qs = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma)};
+  computeLightOcclusion(qs, {0, -1, 0}, 300.0);
+  EXPECT_NEAR(qs[0].extra.z, 1.0f, 1e-6f);
+  EXPECT_NEAR(qs[1].extra.z, expected, 1e-4);
+  // Closer neighbours are smoothed towards each other (soft shadow edges), staying ordered.
+  std::vector<lut::gpu::CloudParticle> near = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1500, 0}, r, sigma)};
+  computeLightOcclusion(near, {0, 1, 0}, 300.0);
+  EXPECT_GT(near[0].extra.z, expected);
+  EXPECT_LT(near[1].extra.z, 1.0f);
+  EXPECT_LT(near[0].extra.z, near[1].extra.z);
+}
+
+TEST(LightOcclusion, DeterministicOnAFullField) {
+  const CloudSettings s = settings(0.7);
+  auto a = buildParticles(s, {0, 2, 0}), b = a;
+  computeLightOcclusion(a, glm::normalize(glm::dvec3(0.3, 0.8, -0.2)), 300.0);
+  computeLightOcclusion(b, glm::normalize(glm::dvec3(0.3, 0.8, -0.2)), 300.0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])), 0);
+  int shadowed = 0;
+  for (const auto& p : a) {
+    EXPECT_GE(p.extra.z, 0.0f);
+    EXPECT_LE(p.extra.z, 1.0f);
+    shadowed += p.extra.z < 0.9f;
+  }
+  EXPECT_GT(shadowed, 0) << "a 70 % cover casts shadows on itself";
+}
+
+}  // namespace
+}  // namespace cumulus::clouds

@@ -140,7 +140,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
           p.axisX = glm::vec4(glm::vec3(ax), float(rh));
           p.axisY = glm::vec4(glm::vec3(up), float(rv));
           p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
-          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);
+          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 1.0f, 0.0f);  // unoccluded until computeLightOcclusion
           items.push_back({p, glm::length(relCentre), key});
         }
       }
@@ -154,6 +154,91 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
   out.reserve(items.size());
   for (const auto& it : items) out.push_back(it.p);
   return out;
+}
+
+void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m) {
+  const size_t n = particles.size();
+  if (n == 0) return;
+  // Light-space frame: u, v span the plane perpendicular to the sun.
+  const glm::dvec3 l = glm::normalize(toSun);
+  const glm::dvec3 u = glm::normalize(glm::cross(l, std::abs(l.y) < 0.99 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0)));
+  const glm::dvec3 v = glm::cross(l, u);
+  struct Info {
+    glm::dvec3 c;
+    double depth;   // along the sun direction
+    double radius;  // bounding
+  };
+  std::vector<Info> info(n);
+  double minU = 1e300, minV = 1e300, maxU = -1e300, maxV = -1e300;
+  for (size_t i = 0; i < n; ++i) {
+    const auto& p = particles[i];
+    info[i].c = glm::dvec3(glm::vec3(p.centre_m));
+    info[i].depth = glm::dot(info[i].c, l);
+    info[i].radius = std::max({p.axisX.w, p.axisY.w, p.axisZ.w});
+    minU = std::min(minU, glm::dot(info[i].c, u) - info[i].radius);
+    maxU = std::max(maxU, glm::dot(info[i].c, u) + info[i].radius);
+    minV = std::min(minV, glm::dot(info[i].c, v) - info[i].radius);
+    maxV = std::max(maxV, glm::dot(info[i].c, v) + info[i].radius);
+  }
+  const int nu = std::clamp(int((maxU - minU) / tileSize_m) + 1, 1, 1024);
+  const int nv = std::clamp(int((maxV - minV) / tileSize_m) + 1, 1, 1024);
+  const double su = (maxU - minU) / nu + 1e-9, sv = (maxV - minV) / nv + 1e-9;
+  // Per-tile lists in order of distance towards the sun (nearest the sun last): ordered by a
+  // stable key, so the result never depends on insertion order.
+  std::vector<std::vector<uint32_t>> tiles(size_t(nu) * nv);
+  for (size_t i = 0; i < n; ++i) {
+    const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius;
+    const int u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
+    const int v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
+    for (int b = v0; b <= v1; ++b)
+      for (int a = u0; a <= u1; ++a) tiles[size_t(b) * nu + a].push_back(uint32_t(i));
+  }
+  for (auto& t : tiles)
+    std::sort(t.begin(), t.end(), [&](uint32_t a, uint32_t b) {
+      return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b;
+    });
+  std::vector<double> occlusion(n, 1.0);
+  for (size_t i = 0; i < n; ++i) {
+    const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
+    const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
+    const auto& list = tiles[size_t(b) * nu + a];
+    double t = 1.0;
+    // Walk towards the sun: the occluders are the particles further along l.
+    auto it = std::upper_bound(list.begin(), list.end(), uint32_t(i), [&](uint32_t x, uint32_t y) {
+      return info[x].depth != info[y].depth ? info[x].depth < info[y].depth : x < y;
+    });
+    for (; it != list.end() && t > kOcclusionThreshold; ++it) {
+      const auto& o = particles[*it];
+      // The ray centre_i + s l through ellipsoid o, in o's unit-sphere frame.
+      const glm::dvec3 rel = info[i].c - info[*it].c;
+      const glm::dvec3 ax(glm::vec3(o.axisX)), ay(glm::vec3(o.axisY)), az(glm::vec3(o.axisZ));
+      const glm::dvec3 q(glm::dot(rel, ax) / o.axisX.w, glm::dot(rel, ay) / o.axisY.w, glm::dot(rel, az) / o.axisZ.w);
+      const glm::dvec3 dq(glm::dot(l, ax) / o.axisX.w, glm::dot(l, ay) / o.axisY.w, glm::dot(l, az) / o.axisZ.w);
+      const double qa = glm::dot(dq, dq), qb = glm::dot(q, dq), qc = glm::dot(q, q) - 1.0;
+      const double disc = qb * qb - qa * qc;
+      if (disc <= 0.0) continue;
+      const double s0 = std::max((-qb - std::sqrt(disc)) / qa, 0.0), s1 = (-qb + std::sqrt(disc)) / qa;
+      if (s1 <= s0) continue;
+      t *= std::exp(-double(o.centre_m.w) * kMeanChordDensity * (s1 - s0));
+    }
+    occlusion[i] = t;
+  }
+  // Smoothing over neighbours in the same tile, weighted by extinction x volume: soft shadow
+  // edges instead of per-particle steps.
+  for (size_t i = 0; i < n; ++i) {
+    const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
+    const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
+    double sum = occlusion[i] * 2.0, weight = 2.0;
+    for (uint32_t j : tiles[size_t(b) * nu + a]) {
+      if (j == i) continue;
+      const double d = glm::length(info[j].c - info[i].c);
+      if (d > 1.5 * (info[i].radius + info[j].radius)) continue;
+      const double w = particles[j].centre_m.w / (particles[i].centre_m.w + 1e-9) * std::exp(-d / (info[i].radius + 1e-9));
+      sum += occlusion[j] * w;
+      weight += w;
+    }
+    particles[i].extra.z = float(sum / weight);
+  }
 }
 
 }  // namespace cumulus::clouds

@@ -41,6 +41,18 @@ double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
 // to the camera, sorted back to front (farthest first; ties by a stable per-particle key).
 std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cameraPosition_m);
 
+// Light occlusion (Yusov 2014, section 5.2, here on the CPU): particles are binned in an
+// orthographic light-space grid of tiles; each particle walks the particles of its tile that lie
+// towards the sun, multiplying the transmittance of the chord that the ray from its centre to
+// the sun cuts through each of them, and stops below `kOcclusionThreshold`. The result, smoothed
+// over neighbouring particles weighted by their extinction, is stored in extra.z (the fraction of
+// sunlight reaching the particle). `toSun` is the unit direction towards the sun.
+void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m);
+inline constexpr double kOcclusionThreshold = 0.01;
+// Mean density of the reference particle along a chord (its metaball kernel times noise),
+// used for the occluders' optical depth.
+inline constexpr double kMeanChordDensity = 0.45;
+
 // The fade weight of a particle of ring `ring` whose centre is at horizontal camera-relative
 // Chebyshev distance d_m: 1 inside the ring's own band, ramping against the neighbouring rings
 // (so that crossing a ring boundary never pops), and to 0 at the cut-off distance.

@@ -105,7 +105,9 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     if (!cloudPass_) {
       CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_));
     }
-    const auto particles = clouds::buildParticles(cs, request.camera.position_m);
+    auto particles = clouds::buildParticles(cs, request.camera.position_m);
+    const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
+    clouds::computeLightOcclusion(particles, toSun, cs.quality.innerCellSize_m);
     particleCount_ = particles.size();
     lut::gpu::CloudFrameParams cf{};
     const glm::mat4 m = clipFromView(request);
@@ -113,8 +115,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     cf.clipFromView1 = m[1];
     cf.clipFromView2 = m[2];
     cf.clipFromView3 = m[3];
-    const glm::dvec3 sun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
-    cf.toSun = glm::vec4(glm::vec3(sun), 0.9f);
+    cf.toSun = glm::vec4(glm::vec3(toSun), 0.9f);
     cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
     cf.scatSize = glm::vec4(tables->scattering.size);
     cf.odSize = glm::vec4(tables->opticalDepth.size);

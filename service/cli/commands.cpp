@@ -46,6 +46,9 @@ commands:
       --vfov-deg F (35, perspective) --extent-m E (2.4 R, orthographic image height)
       --size W[xH] (256) --phase hg|cs (hg) --g-sun G (0.9) --g-gather G (0.7)
       --components             also BASE.single.exr and BASE.multiple.exr
+  bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
+                               clouds) after a warm-up, print per-pass and whole-frame medians
+      --repeat N (7) --size WxH (1280x720)
   version                      print the renderer version
 
 common options:
@@ -181,6 +184,86 @@ int cmdInfo(const Options& o) {
   return kExitOk;
 }
 
+// Per-pass and whole-render times over repeated renders of one request.
+struct Timing {
+  std::vector<std::string> order;                      // passes in recording order
+  std::map<std::string, std::vector<double>> passMs;  // device time per pass, per render
+  std::vector<double> wallMs;                          // whole renders, the one-off precompute excluded
+};
+
+Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat, Result<RenderOutput>* last) {
+  Timing t;
+  for (int i = 0; i < repeat; ++i) {
+    *last = renderer.render(request);
+    if (!last->ok()) return t;
+    const RenderOutput& out = last->value();
+    if (out.precompute.computed)
+      std::fprintf(stderr, "cumulus: computed the atmosphere tables in %.0f ms%s\n", out.precompute.wall_ms,
+                   renderer.cache() ? (" (cached in " + renderer.cache()->dir().string() + ")").c_str() : "");
+    else
+      t.wallMs.push_back(out.wall_ms);
+    for (const auto& p : out.passes) {
+      if (!t.passMs.count(p.name)) t.order.push_back(p.name);
+      t.passMs[p.name].push_back(p.ms);
+    }
+  }
+  return t;
+}
+
+void printTiming(const Timing& t, const RenderRequest& request, int repeat, const std::string& device) {
+  std::printf("device time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
+              request.output.width, request.output.height, device.c_str());
+  double total = 0;
+  for (const auto& name : t.order) {
+    const double m = median(t.passMs.at(name));
+    total += m;
+    std::printf("  %-28s %9.3f ms\n", name.c_str(), m);
+  }
+  std::printf("  %-28s %9.3f ms\n", "sum of pass medians", total);
+  if (!t.wallMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (wall, median)", median(t.wallMs));
+}
+
+// Named benchmark scenes: the clear sky and the cloud layer at several coverages.
+const std::map<std::string, std::string> kBenchScenes = {
+    {"sky", R"({})"},
+    {"clouds", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.5}})"},
+    {"sparse", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.2}})"},
+    {"overcast", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.9}})"},
+};
+
+int cmdBench(const Options& o) {
+  int repeat = 7, width = 1280, height = 720;
+  if (auto r = o.get("--repeat")) {
+    repeat = std::atoi(r->c_str());
+    if (repeat < 2 || repeat > 1000) return usageError("--repeat must be an integer in [2, 1000]");
+  }
+  if (auto v = o.get("--size")) {
+    char tail;
+    if (std::sscanf(v->c_str(), "%dx%d%c", &width, &height, &tail) != 2 || width < 16 || height < 16 || width > 8192 ||
+        height > 8192)
+      return usageError("--size must be WxH with 16..8192 pixels per side, got '" + *v + "'");
+  }
+  std::vector<std::string> names = o.positional;
+  if (names.empty()) names = {"sky", "clouds"};
+  for (const auto& n : names)
+    if (!kBenchScenes.count(n)) return usageError("unknown bench scene '" + n + "' (sky, clouds, sparse, overcast)");
+  auto renderer = Renderer::create(rendererOptions(o));
+  if (!renderer) return fail(renderer.error());
+  for (const auto& n : names) {
+    ParseOutcome parsed = parseRequest(kBenchScenes.at(n));
+    parsed.request.output.width = width;
+    parsed.request.output.height = height;
+    // One warm-up render: shader compilation and table loading are not the frame's cost.
+    Result<RenderOutput> out = (*renderer)->render(parsed.request);
+    if (!out) return fail(out.error());
+    const Timing t = timeRenders(**renderer, parsed.request, repeat, &out);
+    if (!out) return fail(out.error());
+    std::printf("scene %s (%zu particles):\n", n.c_str(), (*renderer)->lastParticleCount());
+    printTiming(t, parsed.request, repeat, (*renderer)->context().chosenDevice().name);
+  }
+  return kExitOk;
+}
+
 int cmdRender(const Options& o) {
   if (o.positional.size() > 1) return usageError("render takes at most one scene file");
   auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
@@ -203,35 +286,10 @@ int cmdRender(const Options& o) {
 
   auto renderer = Renderer::create(rendererOptions(o));
   if (!renderer) return fail(renderer.error());
-  std::map<std::string, std::vector<double>> passMs;
-  std::vector<double> wallMs;
-  std::vector<std::string> order;
   Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
-  for (int i = 0; i < repeat; ++i) {
-    out = (*renderer)->render(*request);
-    if (!out) return fail(out.error());
-    if (out->precompute.computed)
-      std::fprintf(stderr, "cumulus: computed the atmosphere tables in %.0f ms%s\n", out->precompute.wall_ms,
-                   (*renderer)->cache() ? (" (cached in " + (*renderer)->cache()->dir().string() + ")").c_str() : "");
-    else
-      wallMs.push_back(out->wall_ms);  // timings exclude the one-off precompute
-    for (const auto& p : out->passes) {
-      if (!passMs.count(p.name)) order.push_back(p.name);
-      passMs[p.name].push_back(p.ms);
-    }
-  }
-  if (timings) {
-    std::printf("device time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
-                request->output.width, request->output.height, (*renderer)->context().chosenDevice().name.c_str());
-    double total = 0;
-    for (const auto& name : order) {
-      const double m = median(passMs[name]);
-      total += m;
-      std::printf("  %-28s %9.3f ms\n", name.c_str(), m);
-    }
-    std::printf("  %-28s %9.3f ms\n", "sum of pass medians", total);
-    if (!wallMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (wall, median)", median(wallMs));
-  }
+  const Timing timing = timeRenders(**renderer, *request, repeat, &out);
+  if (!out) return fail(out.error());
+  if (timings) printTiming(timing, *request, repeat, (*renderer)->context().chosenDevice().name);
 
   const image::Attributes attrs = outputAttributes(*request);
   const auto& fmt = request->output.format;
@@ -534,6 +592,7 @@ int run(const std::vector<std::string>& args) {
   if (cmd == "precompute") return cmdPrecompute(*opts);
   if (cmd == "lut") return cmdLutDump(*opts);
   if (cmd == "particle") return cmdParticle(*opts);
+  if (cmd == "bench") return cmdBench(*opts);
   if (cmd == "version") {
     std::printf("%s\n", kRendererName);
     return kExitOk;

@@ -24,7 +24,7 @@ void main() {
   gl_Position = clipFromView * vec4(pos, 1.0);
   Vec3 world = p.centre_m.xyz + frame.cameraPosition_m.xyz;
   PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
-  outSunLight = atmosphere.solarIrradiance * light.sunTransmittance;
+  outSunLight = atmosphere.solarIrradiance * light.sunTransmittance * p.extra.z;  // x occlusion by other particles
   outSkyIrradiance = light.skyIrradiance;
   AerialSample ap = aerialPerspectiveAt(frame, world);
   outAerialTransmittance = ap.transmittance;

@@ -20,7 +20,7 @@ struct CloudParticle {
   Vec4 axisX;     // xyz unit; w = radius in m
   Vec4 axisY;     // xyz unit, the local vertical; w = radius in m
   Vec4 axisZ;     // xyz unit; w = radius in m
-  Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, zw unused
+  Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z = sunlight fraction after occlusion, w unused
 };
 
 // Per-frame inputs of the cloud particle pass.
