@@ -249,7 +249,8 @@ TEST(GoldenParticle, FrontAndBackLitSpheres) {
 }
 // ---- the cloud frame (first stage: particles, LUT shading, back-to-front blending)
 TEST(GoldenClouds, CumulusLayer) {
-  for (const std::string name : {"clouds_midday", "clouds_backlit"}) {
+  for (const std::string name :
+       {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
     const RenderRequest req = loadScene(name);
     const image::FloatImage img = render(req);
     ASSERT_FALSE(img.empty());
@@ -265,6 +266,20 @@ TEST(GoldenClouds, CumulusLayer) {
       for (int x = 0; x < kWidth; ++x)
         if (std::abs(luminance(at(img, x, y)) - luminance(at(sky, x, y))) > 0.05 * luminance(at(sky, x, y))) ++changed;
     EXPECT_GT(changed, kWidth * kHeight / 20) << name;
+    if (name == "clouds_inside") {
+      // The scene really puts the camera inside a particle (the case the original method left out).
+      auto cs = Renderer::cloudSettings(req);
+      ASSERT_TRUE(cs.ok());
+      bool inside = false;
+      for (const auto& p : clouds::buildParticles(*cs, req.camera.position_m)) {
+        const glm::dvec3 rel = -glm::dvec3(glm::vec3(p.centre_m));
+        const glm::dvec3 q(glm::dot(rel, glm::dvec3(glm::vec3(p.axisX))) / p.axisX.w,
+                           glm::dot(rel, glm::dvec3(glm::vec3(p.axisY))) / p.axisY.w,
+                           glm::dot(rel, glm::dvec3(glm::vec3(p.axisZ))) / p.axisZ.w);
+        inside = inside || glm::dot(q, q) < 1.0;
+      }
+      EXPECT_TRUE(inside) << "the camera of clouds_inside is not inside any particle";
+    }
     // Same request, same bytes, also with clouds.
     const image::FloatImage again = render(req);
     EXPECT_EQ(std::memcmp(again.rgba.data(), img.rgba.data(), img.rgba.size() * sizeof(float)), 0);

@@ -7,8 +7,8 @@
 #include "clouds/common.glsl"
 layout(location = 0) in vec3 inViewPos;
 layout(location = 1) flat in uint inParticle;
-layout(location = 2) flat in vec3 inSunLight;
-layout(location = 3) flat in vec3 inSkyIrradiance;
+layout(location = 2) flat in vec4 inSunLight;
+layout(location = 3) flat in vec3 inAmbient;
 layout(location = 4) flat in vec3 inAerialTransmittance;
 layout(location = 5) flat in vec3 inAerialInscatter;
 layout(location = 0) out vec4 outColor;
@@ -53,10 +53,15 @@ void main() {
   Real level = scatLevel(sigma * max(density, 0.05) * meanRadius, cloudFrame.lut.x);
   Vec2 s = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
   Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
-  Vec3 radiance = inSunLight * (s.x * phase + s.y);
-  // Skylight: the sky's irradiance scattered isotropically by the opaque part (a heuristic
-  // the cloud frame keeps until occlusion of skylight is modelled; scale in lut.y).
-  radiance += inSkyIrradiance * (cloudFrame.lut.y * opacity / ATMO_PI);
+  // Sunlight: single scattering is shadowed by the occluders between the particle and the sun;
+  // multiple scattering sees occlusion^(1/4): light that scattered on its way diffuses around
+  // and through the occluders, which the per-particle LUT cannot know (heuristic; without it a
+  // particle under another is black).
+  Real occlusion = inSunLight.a;
+  Vec3 radiance = inSunLight.rgb * (s.x * phase * occlusion + s.y * sqrt(sqrt(occlusion)));
+  // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
+  // field of radiance L sends L back (heuristic scale in lut.y).
+  radiance += inAmbient * (cloudFrame.lut.y * opacity);
   // The air between the particle and the camera.
   Vec3 color = radiance * inAerialTransmittance + inAerialInscatter * opacity;
   outColor = vec4(color, opacity);

@@ -6,8 +6,8 @@
 #include "clouds/common.glsl"
 layout(location = 0) out vec3 outViewPos;          // camera-relative position on the box
 layout(location = 1) flat out uint outParticle;
-layout(location = 2) flat out vec3 outSunLight;     // solar irradiance x transmittance at the particle
-layout(location = 3) flat out vec3 outSkyIrradiance;
+layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x transmittance at the particle; a: occlusion
+layout(location = 3) flat out vec3 outAmbient;       // isotropic ambient radiance
 layout(location = 4) flat out vec3 outAerialTransmittance;
 layout(location = 5) flat out vec3 outAerialInscatter;
 
@@ -24,8 +24,14 @@ void main() {
   gl_Position = clipFromView * vec4(pos, 1.0);
   Vec3 world = p.centre_m.xyz + frame.cameraPosition_m.xyz;
   PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
-  outSunLight = atmosphere.solarIrradiance * light.sunTransmittance * p.extra.z;  // x occlusion by other particles
-  outSkyIrradiance = light.skyIrradiance;
+  outSunLight = vec4(atmosphere.solarIrradiance * light.sunTransmittance, p.extra.z);
+  // Ambient light as an isotropic radiance: the sky above (its irradiance E_sky) and the lit
+  // ground below (albedo x what reaches the ground), each hemisphere L = E / pi, averaged.
+  Vec3 groundPoint = Vec3(world.x, 0.0, world.z);
+  PointLight ground = lightAtPoint(atmosphere, groundPoint, cloudFrame.toSun.xyz);
+  Real muSunGround = max(dot(normalize(planetPosition(atmosphere, groundPoint)), cloudFrame.toSun.xyz), 0.0);
+  Vec3 fromBelow = atmosphere.groundAlbedo * (atmosphere.solarIrradiance * ground.sunTransmittance * muSunGround + ground.skyIrradiance);
+  outAmbient = (light.skyIrradiance + fromBelow) / (2.0 * ATMO_PI);
   AerialSample ap = aerialPerspectiveAt(frame, world);
   outAerialTransmittance = ap.transmittance;
   outAerialInscatter = ap.inscatter;
