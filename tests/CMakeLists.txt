@@ -27,4 +27,4 @@ target_compile_definitions(cumulus_cli_test PRIVATE CUMULUS_CLI_PATH="$<TARGET_F
 add_dependencies(cumulus_cli_test cumulus)
 cumulus_add_test(cumulus_lut_test SOURCES lut_test.cpp LIBS cumulus_lut LABELS unit)
 cumulus_add_test(cumulus_lut_gpu_test SOURCES lut_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_lut LABELS gpu)
-cumulus_add_test(cumulus_clouds_test SOURCES clouds_test.cpp LIBS cumulus_clouds LABELS unit)
+cumulus_add_test(cumulus_clouds_test SOURCES clouds_test.cpp LIBS cumulus_clouds cumulus_image LABELS unit)

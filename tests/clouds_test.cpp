@@ -173,3 +173,65 @@ TEST(LightOcclusion, DeterministicOnAFullField) {
 
 }  // namespace
 }  // namespace cumulus::clouds
+
+#include "common/base64.hpp"
+#include "image/png.hpp"
+
+namespace cumulus::clouds {
+namespace {
+
+// A binary weather map: covered in the west half, clear in the east half.
+std::string halfMapBase64() {
+  image::FloatImage img(32, 32);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      float* p = img.pixel(x, y);
+      p[0] = p[1] = p[2] = x < 16 ? 1.0f : 0.0f;
+      p[3] = 1.0f;
+    }
+  image::ToneMapSettings t;
+  t.curve = image::ToneCurve::Linear;
+  t.dither = false;
+  auto png = image::encodePng(img, t, {});
+  return png.ok() ? base64Encode(*png) : std::string();
+}
+
+TEST(WeatherMap, TheMapDecidesWhereCloudsAre) {
+  auto map = decodeWeatherMap(halfMapBase64(), {20000.0, 20000.0});
+  ASSERT_TRUE(map.ok()) << map.error().message;
+  CloudSettings s = settings(0.5);
+  s.weatherMap = *map;
+  double west = 0.0, east = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const double z = -9000.0 + 90.0 * i;
+    west += coverageAt(s, {-5000.0, z});  // map column 8: covered
+    east += coverageAt(s, {5000.0, z});   // map column 24: clear
+  }
+  EXPECT_GT(west, 50.0);
+  EXPECT_LT(east, 1.0);
+  // The map repeats beyond its extent.
+  EXPECT_NEAR(map->sample({-5000.0, 0.0}), map->sample({-5000.0 + 20000.0, 0.0}), 1e-12);
+}
+
+TEST(WeatherMap, BadImagesAreRejectedWithTheReason) {
+  EXPECT_FALSE(decodeWeatherMap("not base64 !!", {1000, 1000}).ok());
+  const auto notPng = decodeWeatherMap(base64Encode({1, 2, 3, 4, 5, 6}), {1000, 1000});
+  ASSERT_FALSE(notPng.ok());
+  EXPECT_NE(notPng.error().message.find("PNG"), std::string::npos);
+}
+
+TEST(Base64, RoundTripsAndRejectsGarbage) {
+  for (size_t n : {0u, 1u, 2u, 3u, 4u, 5u, 100u}) {
+    std::vector<uint8_t> bytes(n);
+    for (size_t i = 0; i < n; ++i) bytes[i] = uint8_t(i * 37 + 11);
+    const auto back = base64Decode(base64Encode(bytes));
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(*back, bytes);
+  }
+  EXPECT_EQ(base64Encode({'M', 'a', 'n'}), "TWFu");
+  EXPECT_FALSE(base64Decode("TW=Fu").has_value());
+  EXPECT_FALSE(base64Decode("T$Fu").has_value());
+}
+
+}  // namespace
+}  // namespace cumulus::clouds

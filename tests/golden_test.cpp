@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "common/base64.hpp"
 #include "common/files.hpp"
+#include "image/png.hpp"
 #include "core/renderer.hpp"
 #include "gpu_fixture.hpp"
 #include "image/exr.hpp"
@@ -248,6 +250,31 @@ TEST(GoldenParticle, FrontAndBackLitSpheres) {
   }
 }
 // ---- the cloud frame (first stage: particles, LUT shading, back-to-front blending)
+TEST(GoldenClouds, WeatherMap) {
+  // Stripes 4 km wide running north-south, every other one covered.
+  image::FloatImage map(64, 8);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 64; ++x) {
+      float* p = map.pixel(x, y);
+      p[0] = p[1] = p[2] = (x / 8) % 2 == 0 ? 1.0f : 0.0f;
+      p[3] = 1.0f;
+    }
+  image::ToneMapSettings t;
+  t.curve = image::ToneCurve::Linear;
+  t.dither = false;
+  auto png = image::encodePng(map, t, {});
+  ASSERT_TRUE(png.ok());
+  RenderRequest req = loadScene("clouds_midday");
+  req.camera.heading_deg = 90.0;  // looking east, across the stripes
+  req.clouds.coverage = 0.6;
+  req.clouds.weather_map_png_base64 = base64Encode(*png);
+  req.clouds.weather_map_extent_m = {32000.0, 32000.0};
+  const image::FloatImage img = render(req);
+  ASSERT_FALSE(img.empty());
+  checkGolden("clouds_weathermap", img);
+}
+
+
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
        {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {

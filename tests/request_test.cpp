@@ -427,6 +427,10 @@ TEST(RequestJsonSchema, DescribesEverySchemaFieldWithTypeRangeAndDefault) {
           EXPECT_LE(p["default"].get<double>(), f.maximum);
           break;
         case FieldKind::String:
+          if (f.choices.empty()) {  // free text (the weather map)
+            EXPECT_EQ(p["maxLength"].get<size_t>(), kMaxStringBytes);
+            break;
+          }
           EXPECT_EQ(p["enum"].get<std::vector<std::string>>(), f.choices);
           EXPECT_NE(std::find(f.choices.begin(), f.choices.end(), p["default"].get<std::string>()), f.choices.end());
           break;
@@ -558,7 +562,10 @@ TEST(RequestRanges, ChoiceAndBooleanFieldsAcceptExactlyTheirValues) {
       const std::string path = s.name + "." + f.name;
       SCOPED_TRACE(path);
       if (f.kind == FieldKind::String) {
-        ASSERT_FALSE(f.choices.empty());
+        if (f.choices.empty()) {  // free text: any string, but not another type
+          expectOnlyErrorOn(parseRequest(single(s.name, f.name, 5)), path);
+          continue;
+        }
         for (const auto& choice : f.choices) {
           const ParseOutcome o = parseRequest(single(s.name, f.name, choice));
           ASSERT_TRUE(o.ok()) << describeAll(o);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/base64.hpp"
+#include "image/png.hpp"
 #include "lut/noise.hpp"
 
 namespace cumulus::clouds {
@@ -54,12 +56,43 @@ double coverageAt(const CloudSettings& s, glm::dvec2 xz) {
   const glm::dvec2 p = xz - glm::dvec2(s.wind_mps.x, -s.wind_mps.y) * s.time_s;
   // Two scales: cloud groups (12 km) and single clouds (3 km). The noise tiles every 256
   // lattice cells, i.e. every 768 km: far beyond the cut-off.
-  const double groups = noise.fbm01(glm::dvec3(p / 12000.0, 0.5), 256, 3);
+  const double groups = s.weatherMap ? s.weatherMap->sample(p) : noise.fbm01(glm::dvec3(p / 12000.0, 0.5), 256, 3);
   const double singles = noise.fbm01(glm::dvec3(p / 3000.0, 7.5), 256, 3);
   const double v = 0.45 * groups + 0.55 * singles;
   // Threshold so that coverage 0 clears the sky and 1 fills it; the fBm is ~N(0.5, 0.1).
   const double threshold = 0.5 + 0.25 * (0.5 - s.coverage) * 2.0;
   return smoothstep(threshold - 0.04, threshold + 0.06, v);
+}
+
+Result<WeatherMap> decodeWeatherMap(const std::string& pngBase64, glm::dvec2 extent_m) {
+  const auto bytes = base64Decode(pngBase64);
+  if (!bytes) return makeError(ErrorKind::InvalidArgument, "is not valid base64");
+  auto png = image::decodePng(*bytes);
+  if (!png) return makeError(ErrorKind::InvalidArgument, "is not a PNG image: " + png.error().message);
+  if (png->width > 4096 || png->height > 4096)
+    return makeError(ErrorKind::InvalidArgument, "is larger than 4096 x 4096 pixels");
+  WeatherMap m;
+  m.width = png->width;
+  m.height = png->height;
+  m.extent_m = extent_m;
+  m.values.resize(size_t(m.width) * m.height);
+  const double maxCode = png->bits == 16 ? 65535.0 : 255.0;
+  for (size_t i = 0; i < m.values.size(); ++i) m.values[i] = float(png->samples[i * size_t(png->channels)] / maxCode);
+  return m;
+}
+
+double WeatherMap::sample(glm::dvec2 xz) const {
+  if (width <= 0 || height <= 0) return 0.0;
+  const double u = (xz.x / extent_m.x + 0.5) * width - 0.5, v = (xz.y / extent_m.y + 0.5) * height - 0.5;
+  const double fu = std::floor(u), fv = std::floor(v);
+  auto at = [&](long x, long y) {
+    x = ((x % width) + width) % width;
+    y = ((y % height) + height) % height;
+    return double(values[size_t(y) * width + size_t(x)]);
+  };
+  const long x0 = long(fu), y0 = long(fv);
+  const double a = u - fu, b = v - fv;
+  return (at(x0, y0) * (1 - a) + at(x0 + 1, y0) * a) * (1 - b) + (at(x0, y0 + 1) * (1 - a) + at(x0 + 1, y0 + 1) * a) * b;
 }
 
 double ringWeight(const Quality& q, int ring, double d, double distance) {

@@ -1,6 +1,7 @@
 #pragma once
 // The cloud field of one frame, on the CPU: camera-centred rings of cells on the cloud-layer
 // sphere, the coverage field, and the particles the cells spawn, sorted back to front.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,20 @@ struct Quality {
 };
 Result<Quality> qualityPreset(const std::string& name);  // "draft", "normal", "high"
 
+// A coverage map over the world: value 0..1 per texel, row 0 at the north edge (-Z), column 0
+// at the west edge (-X), centred on the world origin, extent_m wide (x) and deep (z), repeating
+// beyond it.
+struct WeatherMap {
+  int width = 0, height = 0;
+  std::vector<float> values;  // row-major, width * height
+  glm::dvec2 extent_m{20000.0, 20000.0};
+  double sample(glm::dvec2 xz_m) const;  // bilinear, wrapping
+};
+
+// Decodes a weather map from base64 PNG bytes (any PNG: the first channel, 8 or 16 bits, is the
+// coverage 0..1). Errors say what is wrong with the image.
+Result<WeatherMap> decodeWeatherMap(const std::string& pngBase64, glm::dvec2 extent_m);
+
 struct CloudSettings {
   double coverage = 0.5;           // 0..1: fraction of the sky the coverage field lets through
   double density = 1.0;            // multiplies the particles' extinction
@@ -30,11 +45,12 @@ struct CloudSettings {
   uint64_t seed = 1;
   Quality quality;
   double planetRadius_m = 6360e3;
+  std::optional<WeatherMap> weatherMap;  // replaces the large-scale procedural field
 };
 
-// Coverage in [0, 1] at a horizontal world position (x east, z south): two octaves groups of
-// seeded fBm (large cloud groups, single clouds), advected by the wind, thresholded so that a
-// fraction ~coverage of the plane is covered.
+// Coverage in [0, 1] at a horizontal world position (x east, z south): seeded fBm at two
+// scales (large cloud groups, single clouds; with a weather map, the map replaces the groups),
+// advected by the wind, thresholded so that a fraction ~coverage of the plane is covered.
 double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
 
 // Every particle of the frame for a camera at cameraPosition_m (world), as GPU structs relative

@@ -68,6 +68,11 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
   c.seed = uint64_t(r.clouds.seed);
   CUMULUS_ASSIGN(c.quality, clouds::qualityPreset(r.clouds.quality));
   c.planetRadius_m = r.atmosphere.planetRadius_m;
+  if (!r.clouds.weather_map_png_base64.empty()) {
+    auto m = clouds::decodeWeatherMap(r.clouds.weather_map_png_base64, r.clouds.weather_map_extent_m);
+    if (!m) return m.error().withContext("clouds.weather_map_png_base64");
+    c.weatherMap = std::move(m).value();
+  }
   return c;
 }
 

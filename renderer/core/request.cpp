@@ -153,6 +153,12 @@ std::vector<SectionSpec> buildSchema() {
                    num("time_s", "Time in seconds (the clouds drift with the wind).", 0.0, 1e7, REF(clouds.time_s)),
                    integer("seed", "Seed of the cloud field (same seed, same clouds).", 0, 2147483647, REF(clouds.seed)),
                    choice("quality", "Particle grid preset.", {"draft", "normal", "high"}, REF(clouds.quality)),
+                   choice("weather_map_png_base64",
+                          "Optional coverage map: a base64 PNG whose first channel (0..1) replaces the large-scale "
+                          "cloud field; row 0 at the north edge, centred on the origin, repeating.",
+                          {}, REF(clouds.weather_map_png_base64)),
+                   vec2("weather_map_extent_m", "World size (east-west, north-south) of the weather map in metres.",
+                        100.0, 1e6, REF(clouds.weather_map_extent_m)),
                }});
   s.push_back({"output", "Image size and encoding.",
                {
@@ -184,6 +190,7 @@ std::string kindName(const FieldSpec& f) {
     case FieldKind::Vec2: return "an array of 2 numbers in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
     case FieldKind::Vec3: return "an array of 3 numbers in [" + fmt(f.minimum) + ", " + fmt(f.maximum) + "]";
     case FieldKind::String: {
+      if (f.choices.empty()) return "a string of at most " + std::to_string(kMaxStringBytes) + " bytes";
       std::string s = "one of";
       for (size_t i = 0; i < f.choices.size(); ++i) s += (i ? ", \"" : " \"") + f.choices[i] + "\"";
       return s;
@@ -215,6 +222,7 @@ std::string check(const FieldSpec& f, const json& v) {
       return v.is_boolean() ? "" : rule;
     case FieldKind::String:
       if (!v.is_string()) return rule;
+      if (f.choices.empty()) return v.get_ref<const std::string&>().size() <= kMaxStringBytes ? "" : rule;
       for (const auto& c : f.choices)
         if (v.get<std::string>() == c) return "";
       return rule;
@@ -239,6 +247,18 @@ void crossChecks(const RenderRequest& r, std::vector<FieldError>& errors) {
                                                " m (0.9 x atmosphere_height_m); it is at " + fmt(altitude_m) + " m"});
 }
 
+}  // namespace
+}  // namespace cumulus
+
+#include "clouds/field.hpp"
+
+namespace cumulus {
+namespace {
+void weatherMapCheck(const RenderRequest& r, std::vector<FieldError>& errors) {
+  if (r.clouds.weather_map_png_base64.empty()) return;
+  auto m = clouds::decodeWeatherMap(r.clouds.weather_map_png_base64, r.clouds.weather_map_extent_m);
+  if (!m) errors.push_back({"clouds.weather_map_png_base64", m.error().message});
+}
 }  // namespace
 
 const std::vector<SectionSpec>& requestSchema() {
@@ -306,7 +326,10 @@ ParseOutcome parseRequest(const json& body) {
       field->set(out.request, f.value());
     }
   }
-  if (out.errors.empty()) crossChecks(out.request, out.errors);
+  if (out.errors.empty()) {
+    crossChecks(out.request, out.errors);
+    weatherMapCheck(out.request, out.errors);
+  }
   return out;
 }
 
@@ -341,7 +364,11 @@ ojson requestJsonSchema() {
           if (!f.allowedIntegers.empty()) p["enum"] = f.allowedIntegers;
           break;
         case FieldKind::Boolean: p["type"] = "boolean"; break;
-        case FieldKind::String: p["type"] = "string"; p["enum"] = f.choices; break;
+        case FieldKind::String:
+          p["type"] = "string";
+          if (f.choices.empty()) p["maxLength"] = kMaxStringBytes;
+          else p["enum"] = f.choices;
+          break;
         case FieldKind::Vec2:
         case FieldKind::Vec3:
           p["type"] = "array";

@@ -47,6 +47,8 @@ struct CloudsRequest {
   double time_s = 0.0;
   int seed = 1;
   std::string quality = "normal";
+  std::string weather_map_png_base64;  // empty: the procedural field
+  glm::dvec2 weather_map_extent_m{20000.0, 20000.0};
 };
 
 struct RenderRequest {
@@ -86,7 +88,7 @@ struct FieldSpec {
   FieldKind kind;
   std::string description;
   double minimum = 0.0, maximum = 0.0;  // inclusive; Number, Integer, Vec3 (per component)
-  std::vector<std::string> choices;     // String: allowed values
+  std::vector<std::string> choices;     // String: allowed values (empty: any string up to kMaxStringBytes)
   std::vector<int64_t> allowedIntegers; // Integer: allowed values (empty: the whole range)
   std::function<nlohmann::ordered_json(const RenderRequest&)> get;
   std::function<void(RenderRequest&, const nlohmann::json&)> set;  // value already validated
@@ -99,6 +101,7 @@ struct SectionSpec {
 };
 
 const std::vector<SectionSpec>& requestSchema();
+inline constexpr size_t kMaxStringBytes = 24u << 20;  // a base64 weather map of up to ~18 MB
 
 // JSON Schema (2020-12 dialect, as OpenAPI 3.1 uses) of the request body.
 nlohmann::ordered_json requestJsonSchema();
