@@ -28,3 +28,7 @@ add_dependencies(cumulus_cli_test cumulus)
 cumulus_add_test(cumulus_lut_test SOURCES lut_test.cpp LIBS cumulus_lut LABELS unit)
 cumulus_add_test(cumulus_lut_gpu_test SOURCES lut_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_lut LABELS gpu)
 cumulus_add_test(cumulus_clouds_test SOURCES clouds_test.cpp LIBS cumulus_clouds cumulus_image LABELS unit)
+
+# A measurement, not a test: production vs finer scattering discretisation (minutes).
+add_executable(cumulus_lut_convergence tools/lut_convergence.cpp)
+target_link_libraries(cumulus_lut_convergence PRIVATE cumulus_lut cumulus_warnings)
