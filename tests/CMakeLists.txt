@@ -6,13 +6,18 @@ set(CUMULUS_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/golden)
 set(CUMULUS_TEST_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/out)
 
 function(cumulus_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "FIXTURE" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main cumulus_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     CUMULUS_GOLDEN_DIR="${CUMULUS_GOLDEN_DIR}" CUMULUS_TEST_OUT_DIR="${CUMULUS_TEST_OUT_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}" TIMEOUT 900)
+  if(T_FIXTURE)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}" TIMEOUT 900
+      FIXTURES_REQUIRED ${T_FIXTURE})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}" TIMEOUT 900)
+  endif()
 endfunction()
 
 cumulus_add_test(cumulus_common_test SOURCES common_test.cpp LIBS cumulus_common LABELS unit)
@@ -21,7 +26,13 @@ cumulus_add_test(cumulus_request_test SOURCES request_test.cpp LIBS cumulus_rend
 cumulus_add_test(cumulus_atmosphere_math_test SOURCES atmosphere_math_test.cpp LIBS cumulus_atmosphere LABELS unit)
 cumulus_add_test(cumulus_vk_test SOURCES vk_test.cpp gpu_fixture.cpp LIBS cumulus_vk LABELS gpu)
 cumulus_add_test(cumulus_atmosphere_gpu_test SOURCES atmosphere_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_atmosphere LABELS gpu)
-cumulus_add_test(cumulus_golden_test SOURCES golden_test.cpp gpu_fixture.cpp LIBS cumulus_renderer LABELS golden)
+# The golden tests share the reference-particle tables (~40 s to compute) through a cache in the
+# build tree; one setup step fills it, instead of every golden process computing them at once.
+add_test(NAME cumulus_fill_test_lut_cache
+  COMMAND cumulus precompute --quiet --cache-dir ${CUMULUS_TEST_OUT_DIR}/lut-cache)
+set_tests_properties(cumulus_fill_test_lut_cache PROPERTIES FIXTURES_SETUP test_lut_cache LABELS golden TIMEOUT 900)
+cumulus_add_test(cumulus_golden_test SOURCES golden_test.cpp gpu_fixture.cpp LIBS cumulus_renderer LABELS golden
+  FIXTURE test_lut_cache)
 cumulus_add_test(cumulus_cli_test SOURCES cli_test.cpp LIBS cumulus_image cumulus_common LABELS cli)
 target_compile_definitions(cumulus_cli_test PRIVATE CUMULUS_CLI_PATH="$<TARGET_FILE:cumulus>")
 add_dependencies(cumulus_cli_test cumulus)
