@@ -103,9 +103,13 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
   if (withClouds) {
     CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
     CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
-    if (!cloudTextures_) {
+    // Re-upload when the tables in memory are not those the textures hold (cloudLuts() with other
+    // settings, e.g. by `cumulus particle`, replaces them).
+    if (!cloudTextures_ || cloudTexturesKey_ != cloudLutKey_) {
+      cloudTextures_.reset();
       CUMULUS_ASSIGN(auto tex, lut::CloudLutTextures::create(*ctx_, *tables));
       cloudTextures_ = std::move(tex);
+      cloudTexturesKey_ = cloudLutKey_;
     }
     if (!cloudPass_) {
       CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_));

@@ -43,7 +43,8 @@ class Renderer {
   // The reference particle's tables (loaded from the cache or computed on first use; the
   // cloud frame of issue #4 will be their first consumer).
   Result<const lut::CloudLutTables*> cloudLuts(lut::CloudLutReport* report = nullptr);
-  // The same for other settings (e.g. other phase functions); the last ones stay in memory.
+  // The same for other settings (e.g. other phase functions); the last ones stay in memory (the
+  // pointer is valid until the next call with other settings).
   Result<const lut::CloudLutTables*> cloudLuts(const lut::CloudLutSettings& settings, lut::CloudLutReport* report);
 
   vk::Context& context() { return *ctx_; }
@@ -62,6 +63,7 @@ class Renderer {
   std::optional<BlobCache> cache_;
   std::optional<uint64_t> cloudLutKey_;
   std::optional<lut::CloudLutTextures> cloudTextures_;
+  std::optional<uint64_t> cloudTexturesKey_;  // the tables the textures were made from
   std::unique_ptr<clouds::CloudPass> cloudPass_;
   vk::Image final_;
   size_t particleCount_ = 0;
