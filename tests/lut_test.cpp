@@ -8,6 +8,8 @@
 #include <fstream>
 #include <unistd.h>
 
+#include <glm/gtc/packing.hpp>
+
 #include "lut/cloud_luts.hpp"
 #include "lut/noise.hpp"
 #include "lut/particle_lib.hpp"
@@ -159,7 +161,7 @@ TEST(OpticalDepth, PackedLayoutHoldsEveryTexelOnce) {
   s.volumeSize = 16;
   const glm::ivec4 size{4, 8, 4, 16};
   const OpticalDepthLut lut = computeOpticalDepth(makeDensityVolume(s), size, 16);
-  const auto packed = lut.packedRG16();
+  const auto packed = lut.packedHalf();
   const glm::ivec3 ps = ref::odPackedSize(size);
   ASSERT_EQ(packed.size(), size_t(ps.x) * ps.y * ps.z * 2);
   EXPECT_LE(ps.x, 256);
@@ -170,7 +172,7 @@ TEST(OpticalDepth, PackedLayoutHoldsEveryTexelOnce) {
         for (int a = 0; a < size.x; ++a) {
           const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), size);
           const size_t o = ((size_t(p.z) * ps.y + p.y) * ps.x + p.x) * 2;
-          EXPECT_EQ(packed[o], uint16_t(std::lround(lut.texels[lut.index(a, b, c, d)].x * 65535.0f)));
+          EXPECT_EQ(packed[o], glm::packHalf1x16(lut.texels[lut.index(a, b, c, d)].x));
         }
   // The packed lookup addresses the same texel centres: at a texel centre both fetches land on
   // the centres of their blocks' texels.

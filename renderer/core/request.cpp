@@ -16,16 +16,23 @@ std::string fmt(double v) {
   return ss.str();
 }
 
-// Helpers that bind a field to a member through a reference-returning lambda.
+// Helpers that bind a field to a member through a reference-returning lambda. `field` fills
+// what every kind shares; the kinds add their range, choices and JSON conversion.
 template <class Ref>
-FieldSpec num(std::string name, std::string description, double lo, double hi, Ref ref) {
+FieldSpec field(std::string name, FieldKind kind, std::string description, Ref ref) {
   FieldSpec f;
   f.name = std::move(name);
-  f.kind = FieldKind::Number;
+  f.kind = kind;
   f.description = std::move(description);
+  f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
+  return f;
+}
+
+template <class Ref>
+FieldSpec num(std::string name, std::string description, double lo, double hi, Ref ref) {
+  FieldSpec f = field(std::move(name), FieldKind::Number, std::move(description), ref);
   f.minimum = lo;
   f.maximum = hi;
-  f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
   // + 0.0 turns -0 into +0, so that 0 and -0 give the same canonical request.
   f.set = [ref](RenderRequest& r, const json& v) { ref(r) = v.get<double>() + 0.0; };
   return f;
@@ -34,69 +41,60 @@ FieldSpec num(std::string name, std::string description, double lo, double hi, R
 template <class Ref>
 FieldSpec integer(std::string name, std::string description, double lo, double hi, Ref ref,
                   std::vector<int64_t> allowed = {}) {
-  FieldSpec f = num(std::move(name), std::move(description), lo, hi, ref);
-  f.kind = FieldKind::Integer;
+  FieldSpec f = field(std::move(name), FieldKind::Integer, std::move(description), ref);
+  f.minimum = lo;
+  f.maximum = hi;
   f.allowedIntegers = std::move(allowed);
-  f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
   f.set = [ref](RenderRequest& r, const json& v) { ref(r) = int(v.get<int64_t>()); };
   return f;
 }
 
 template <class Ref>
 FieldSpec choice(std::string name, std::string description, std::vector<std::string> choices, Ref ref) {
-  FieldSpec f;
-  f.name = std::move(name);
-  f.kind = FieldKind::String;
-  f.description = std::move(description);
+  FieldSpec f = field(std::move(name), FieldKind::String, std::move(description), ref);
   f.choices = std::move(choices);
-  f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
   f.set = [ref](RenderRequest& r, const json& v) { ref(r) = v.get<std::string>(); };
   return f;
 }
 
 template <class Ref>
 FieldSpec boolean(std::string name, std::string description, Ref ref) {
-  FieldSpec f;
-  f.name = std::move(name);
-  f.kind = FieldKind::Boolean;
-  f.description = std::move(description);
-  f.get = [ref](const RenderRequest& r) { return ojson(ref(const_cast<RenderRequest&>(r))); };
+  FieldSpec f = field(std::move(name), FieldKind::Boolean, std::move(description), ref);
   f.set = [ref](RenderRequest& r, const json& v) { ref(r) = v.get<bool>(); };
   return f;
 }
 
-template <class Ref>
-FieldSpec vec3(std::string name, std::string description, double lo, double hi, Ref ref) {
+// A fixed-size array of numbers bound to a glm::vec<N, double>.
+template <int N, class Ref>
+FieldSpec vecN(std::string name, std::string description, double lo, double hi, Ref ref) {
   FieldSpec f;
   f.name = std::move(name);
-  f.kind = FieldKind::Vec3;
+  f.kind = N == 2 ? FieldKind::Vec2 : FieldKind::Vec3;
   f.description = std::move(description);
   f.minimum = lo;
   f.maximum = hi;
   f.get = [ref](const RenderRequest& r) {
-    const glm::dvec3& v = ref(const_cast<RenderRequest&>(r));
-    return ojson::array({v.x, v.y, v.z});
+    const glm::vec<N, double>& v = ref(const_cast<RenderRequest&>(r));
+    ojson a = ojson::array();
+    for (int i = 0; i < N; ++i) a.push_back(v[i]);
+    return a;
   };
   f.set = [ref](RenderRequest& r, const json& v) {
-    ref(r) = glm::dvec3(v[0].get<double>() + 0.0, v[1].get<double>() + 0.0, v[2].get<double>() + 0.0);
+    glm::vec<N, double> out;
+    for (int i = 0; i < N; ++i) out[i] = v[size_t(i)].get<double>() + 0.0;  // -0 -> +0, as for numbers
+    ref(r) = out;
   };
   return f;
 }
 
 template <class Ref>
 FieldSpec vec2(std::string name, std::string description, double lo, double hi, Ref ref) {
-  FieldSpec f;
-  f.name = std::move(name);
-  f.kind = FieldKind::Vec2;
-  f.description = std::move(description);
-  f.minimum = lo;
-  f.maximum = hi;
-  f.get = [ref](const RenderRequest& r) {
-    const glm::dvec2& v = ref(const_cast<RenderRequest&>(r));
-    return ojson::array({v.x, v.y});
-  };
-  f.set = [ref](RenderRequest& r, const json& v) { ref(r) = glm::dvec2(v[0].get<double>() + 0.0, v[1].get<double>() + 0.0); };
-  return f;
+  return vecN<2>(std::move(name), std::move(description), lo, hi, ref);
+}
+
+template <class Ref>
+FieldSpec vec3(std::string name, std::string description, double lo, double hi, Ref ref) {
+  return vecN<3>(std::move(name), std::move(description), lo, hi, ref);
 }
 
 #define REF(member) [](RenderRequest& r) -> auto& { return r.member; }

@@ -16,18 +16,7 @@ Result<CloudLutTextures> CloudLutTextures::create(vk::Context& ctx, const CloudL
   const VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
 
   const glm::ivec3 ops = ref::odPackedSize(out.odSize_);
-  std::vector<uint16_t> od(size_t(ops.x) * ops.y * ops.z * 2);
-  const glm::ivec4 n = out.odSize_;
-  for (int d = 0; d < n.w; ++d)
-    for (int c = 0; c < n.z; ++c)
-      for (int b = 0; b < n.y; ++b)
-        for (int a = 0; a < n.x; ++a) {
-          const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), n);
-          const size_t o = ((size_t(p.z) * ops.y + p.y) * ops.x + p.x) * 2;
-          const glm::vec2 v = t.opticalDepth.texels[t.opticalDepth.index(a, b, c, d)];
-          od[o] = glm::packHalf1x16(v.x);
-          od[o + 1] = glm::packHalf1x16(v.y);
-        }
+  const std::vector<uint16_t> od = t.opticalDepth.packedHalf();
   CUMULUS_ASSIGN(out.od_, vk::Image::create(ctx, {uint32_t(ops.x), uint32_t(ops.y), uint32_t(ops.z)}, fmt, usage, true));
   CUMULUS_TRY(out.od_.upload(ctx, od.data(), od.size() * sizeof(uint16_t)));
 

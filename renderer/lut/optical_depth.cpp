@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/gtc/packing.hpp>
+
 #include "common/parallel.hpp"
 #include "lut/particle_lib.hpp"
 
@@ -58,7 +60,7 @@ glm::dvec2 OpticalDepthLut::interpolate(glm::dvec4 unit) const {
   return sum;
 }
 
-std::vector<uint16_t> OpticalDepthLut::packedRG16() const {
+std::vector<uint16_t> OpticalDepthLut::packedHalf() const {
   const glm::ivec3 ps = ref::odPackedSize(size);
   std::vector<uint16_t> out(size_t(ps.x) * ps.y * ps.z * 2);
   for (int d = 0; d < size.w; ++d)
@@ -68,8 +70,8 @@ std::vector<uint16_t> OpticalDepthLut::packedRG16() const {
           const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), size);
           const size_t o = ((size_t(p.z) * ps.y + p.y) * ps.x + p.x) * 2;
           const glm::vec2 v = texels[index(a, b, c, d)];
-          out[o] = uint16_t(std::lround(std::clamp(v.x, 0.0f, 1.0f) * 65535.0f));
-          out[o + 1] = uint16_t(std::lround(std::clamp(v.y, 0.0f, 1.0f) * 65535.0f));
+          out[o] = glm::packHalf1x16(v.x);
+          out[o + 1] = glm::packHalf1x16(v.y);
         }
   return out;
 }

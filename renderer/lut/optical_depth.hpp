@@ -19,8 +19,8 @@ struct OpticalDepthLut {
   // Quadrilinear interpolation at normalised coordinates (a and c clamped to the texel
   // centres, b and d periodic): the CPU counterpart of the GPU's packed lookup.
   glm::dvec2 interpolate(glm::dvec4 unit) const;
-  // UNORM16 (R16G16) texels in the packed 3D layout of odPackedTexel().
-  std::vector<uint16_t> packedRG16() const;
+  // Half-float (R16G16_SFLOAT) texels in the packed 3D layout of odPackedTexel(): what the GPU samples.
+  std::vector<uint16_t> packedHalf() const;
 };
 
 // Marches every chord through the density volume with `samples` midpoint samples.
