@@ -16,6 +16,8 @@ set(CUMULUS_SHADER_SOURCES
   lut/particle.comp
   clouds/particles.vert
   clouds/particles.frag
+  clouds/particles_volume.frag
+  clouds/resolve.comp
   clouds/composite.comp
 )
 

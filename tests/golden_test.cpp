@@ -249,7 +249,7 @@ TEST(GoldenParticle, FrontAndBackLitSpheres) {
     }
   }
 }
-// ---- the cloud frame (first stage: particles, LUT shading, back-to-front blending)
+// ---- the cloud frame
 TEST(GoldenClouds, WeatherMap) {
   // Stripes 4 km wide running north-south, every other one covered.
   image::FloatImage map(64, 8);
@@ -274,6 +274,20 @@ TEST(GoldenClouds, WeatherMap) {
   checkGolden("clouds_weathermap", img);
 }
 
+TEST(GoldenClouds, VolumeAwareAndAlphaBlending) {
+  // The midday scene's golden is volume-aware; the same scene with plain alpha blending has its
+  // own, and the two differ where particles overlap (the switch switches).
+  RenderRequest req = loadScene("clouds_midday");
+  req.clouds.blending = "alpha";
+  const image::FloatImage alpha = render(req);
+  ASSERT_FALSE(alpha.empty());
+  checkGolden("clouds_midday_alpha", alpha);
+  req.clouds.blending = "volume";
+  const image::FloatImage volume = render(req);
+  auto m = image::compare(clamped(alpha), clamped(volume));
+  ASSERT_TRUE(m.ok());
+  EXPECT_GT(m->relativeRmse, 20.0 * kGoldenRelativeRmse);
+}
 
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :

@@ -6,6 +6,7 @@
 #include <glm/gtc/packing.hpp>
 
 #include "gpu_fixture.hpp"
+#include "lut_fixture.hpp"
 #include "lut/cloud_lut_gpu.hpp"
 #include "lut/noise.hpp"
 #include "lut/particle_lib.hpp"
@@ -16,21 +17,7 @@ namespace {
 using test::gpu;
 using LutGpu = test::GpuTest;
 
-CloudLutTables smallTables() {
-  CloudLutTables t;
-  ParticleSettings p;
-  p.volumeSize = 24;
-  t.opticalDepth = computeOpticalDepth(makeDensityVolume(p), {8, 16, 8, 16}, 32);
-  ScatteringSettings s;
-  s.lutSize = {8, 16, 8, 4};
-  s.fieldRadius = 8;
-  s.fieldZenith = 12;
-  s.dirZenith = 12;
-  s.dirAzimuth = 12;
-  s.maxOrders = 6;
-  t.scattering = computeScattering(s);
-  return t;
-}
+CloudLutTables smallTables() { return test::smallCloudTables(); }
 
 // The GPU holds half floats: the CPU interpolates the same rounded values.
 CloudLutTables roundedToHalf(CloudLutTables t) {

@@ -4,17 +4,32 @@
 
 namespace cumulus::clouds {
 namespace {
-// Bindings of shaders/clouds/common.glsl (and lut/common.glsl for the LUTs).
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorageImage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
-constexpr vk::BindingDecl kParticleBindings[] = {
-    {CLOUD_BINDING_OD, kSampled},          {CLOUD_BINDING_SCAT, kSampled},
-    {6, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {7, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-    {8, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {9, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-    {10, kStorageImage},                    {11, kStorageImage},
-    {12, kStorageImage},                    {13, kStorageImage}};
-constexpr vk::BindingDecl kCompositeBindings[] = {{0, kStorageImage}, {1, kStorageImage}, {2, kStorageImage}};
+constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
+#define CLOUD_PARTICLE_BINDINGS                                                                             \
+  {CLOUD_BINDING_OD, kSampled}, {CLOUD_BINDING_SCAT, kSampled},                                              \
+      {CLOUD_BINDING_PARTICLES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},                                          \
+      {CLOUD_BINDING_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                              \
+      {CLOUD_BINDING_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                         \
+      {CLOUD_BINDING_SKY_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {CLOUD_BINDING_TRANSMITTANCE, kStorageImage}, \
+      {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
+      {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}
+constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
+constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
+                                                       {CLOUD_BINDING_LAYER_EXTENT, kInput},
+                                                       {CLOUD_BINDING_LAYER_RADIANCE, kInput},
+                                                       {CLOUD_BINDING_BEHIND, kInput}};
+#undef CLOUD_PARTICLE_BINDINGS
+constexpr vk::BindingDecl kCompositeBindings[] = {
+    {CLOUD_COMPOSITE_SKY, kStorageImage}, {CLOUD_COMPOSITE_CLOUDS, kStorageImage}, {CLOUD_COMPOSITE_OUT, kStorageImage}};
+constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageImage},
+                                                {CLOUD_RESOLVE_RADIANCE, kStorageImage},
+                                                {CLOUD_RESOLVE_BEHIND, kStorageImage},
+                                                {CLOUD_RESOLVE_OUT, kStorageImage}};
 constexpr VkFormat kCloudFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // blendable on every device
+// The open layer's distances need float: half has 3 significant digits, metres go to 40 km.
+constexpr VkFormat kLayerFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
 }  // namespace
 
 Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
@@ -30,11 +45,25 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
   CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, 0));
   CUMULUS_ASSIGN(p->frameBuffer_, vk::Buffer::create(ctx, sizeof(lut::gpu::CloudFrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                                      vk::Buffer::Memory::HostVisible));
+  if (ctx.rasterOrderColorAccess()) {
+    CUMULUS_ASSIGN(p->layerPass_, vk::FeedbackRenderPass::create(ctx, kLayerFormat, CLOUD_LAYER_ATTACHMENTS));
+    vk::GraphicsState vs;
+    vs.cullMode = VK_CULL_MODE_BACK_BIT;
+    vs.renderPass = p->layerPass_.get();
+    vs.colorAttachmentCount = CLOUD_LAYER_ATTACHMENTS;
+    CUMULUS_ASSIGN(p->volumeParticles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles_volume.frag",
+                                                              kVolumeParticleBindings, 0, kLayerFormat, vs));
+    CUMULUS_ASSIGN(p->resolve_, vk::Program::compute(ctx, "clouds/resolve.comp", kResolveBindings, 0));
+  }
   return p;
 }
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                         vk::Extent3 size) {
+                         vk::Extent3 size, Blending blending) {
+  if (blending == Blending::Volume && !ctx_.rasterOrderColorAccess())
+    return makeError(ErrorKind::Unsupported,
+                     "volume-aware blending needs VK_EXT_rasterization_order_attachment_access on this device");
+  blending_ = blending;
   const VkDeviceSize bytes = std::max<VkDeviceSize>(1, particles.size()) * sizeof(lut::gpu::CloudParticle);
   if (!particleBuffer_.get() || particleBuffer_.size() < bytes) {
     particleBuffer_ = vk::Buffer();
@@ -49,44 +78,103 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(cloudTarget_, vk::Image::create(ctx_, size, kCloudFormat,
                                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
   }
+  if (blending == Blending::Volume &&
+      (!layerFramebuffer_ || layerImages_[0].extent().width != size.width || layerImages_[0].extent().height != size.height)) {
+    layerFramebuffer_ = vk::UniqueFramebuffer();
+    const vk::Image* views[CLOUD_LAYER_ATTACHMENTS];
+    for (int i = 0; i < CLOUD_LAYER_ATTACHMENTS; ++i) {
+      layerImages_[i] = vk::Image();
+      CUMULUS_ASSIGN(layerImages_[i], vk::Image::create(ctx_, size, kLayerFormat,
+                                                        VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_INPUT_ATTACHMENT_BIT |
+                                                            VK_IMAGE_USAGE_STORAGE_BIT));
+      views[i] = &layerImages_[i];
+    }
+    CUMULUS_ASSIGN(layerFramebuffer_, layerPass_.framebuffer(ctx_, views));
+  }
+  return {};
+}
+
+Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
+                                          vk::GpuTimer* timer) {
+  const vk::Extent3 e = cloudTarget_.extent();
+  if (timer) timer->begin(cmd, "clouds.particles");
+  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+              VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
+              VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT |
+                  VK_ACCESS_2_INPUT_ATTACHMENT_READ_BIT);
+  // No open layer (tau 0), nothing behind (transmittance 1).
+  const VkClearColorValue clear[CLOUD_LAYER_ATTACHMENTS] = {{{0.0f, 0.0f, 0.0f, 0.0f}},
+                                                            {{0.0f, 0.0f, 0.0f, 0.0f}},
+                                                            {{0.0f, 0.0f, 0.0f, 1.0f}}};
+  layerPass_.begin(cmd, layerFramebuffer_.get(), e, clear);
+  if (count_ > 0) {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.pipeline());
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.layout(), 0, 1, &particleSet, 0, nullptr);
+    vkCmdDraw(cmd, 36, count_, 0, 0);  // instance order is the back-to-front order
+  }
+  vkCmdEndRenderPass(cmd);
+  if (timer) timer->end(cmd);
+  vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+  if (timer) timer->begin(cmd, "clouds.resolve");
+  vk::dispatch(cmd, resolve_, resolveSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
+  if (timer) timer->end(cmd);
   return {};
 }
 
 Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts, const atmosphere::Atmosphere& atm,
                          const vk::Image& sky, const vk::Image& out, vk::GpuTimer* timer) {
   using vk::Bind;
+  const bool volume = blending_ == Blending::Volume;
   // A fresh arena per frame: the particle buffer may have been replaced.
-  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 2));
-  const Bind pb[] = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
-                     Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
-                     Bind::buffer_(6, particleBuffer_),
-                     Bind::buffer_(7, frameBuffer_),
-                     Bind::buffer_(8, atm.paramsBuffer()),
-                     Bind::buffer_(9, atm.frameBuffer()),
-                     Bind::storageImage(10, atm.transmittance()),
-                     Bind::storageImage(11, atm.irradiance()),
-                     Bind::storageImage(12, atm.aerialInscatter()),
-                     Bind::storageImage(13, atm.aerialTransmittance())};
-  CUMULUS_ASSIGN(VkDescriptorSet particleSet, arena_.set(ctx_, particles_, pb));
-  const Bind cb[] = {Bind::storageImage(0, sky), Bind::storageImage(1, cloudTarget_), Bind::storageImage(2, out)};
+  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 3));
+  std::vector<Bind> pb = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
+                          Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
+                          Bind::buffer_(CLOUD_BINDING_PARTICLES, particleBuffer_),
+                          Bind::buffer_(CLOUD_BINDING_FRAME, frameBuffer_),
+                          Bind::buffer_(CLOUD_BINDING_ATMOSPHERE, atm.paramsBuffer()),
+                          Bind::buffer_(CLOUD_BINDING_SKY_FRAME, atm.frameBuffer()),
+                          Bind::storageImage(CLOUD_BINDING_TRANSMITTANCE, atm.transmittance()),
+                          Bind::storageImage(CLOUD_BINDING_IRRADIANCE, atm.irradiance()),
+                          Bind::storageImage(CLOUD_BINDING_AERIAL_INSCATTER, atm.aerialInscatter()),
+                          Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance())};
+  if (volume) {
+    pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_EXTENT, layerImages_[0]));
+    pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_RADIANCE, layerImages_[1]));
+    pb.push_back(Bind::storageImage(CLOUD_BINDING_BEHIND, layerImages_[2]));
+  }
+  CUMULUS_ASSIGN(VkDescriptorSet particleSet, arena_.set(ctx_, volume ? volumeParticles_ : particles_, pb));
+  const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKY, sky), Bind::storageImage(CLOUD_COMPOSITE_CLOUDS, cloudTarget_),
+                     Bind::storageImage(CLOUD_COMPOSITE_OUT, out)};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
 
   const vk::Extent3 e = out.extent();
-  if (timer) timer->begin(cmd, "clouds.particles");
-  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
-              VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT);
-  // Cleared: transparent (0, 0, 0, 0).
-  vk::beginColorRendering(cmd, cloudTarget_, VK_ATTACHMENT_LOAD_OP_CLEAR);
-  if (count_ > 0) {
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.pipeline());
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.layout(), 0, 1, &particleSet, 0, nullptr);
-    vkCmdDraw(cmd, 36, count_, 0, 0);  // instance order is the back-to-front order
+  if (volume) {
+    const Bind rb[] = {Bind::storageImage(CLOUD_RESOLVE_EXTENT, layerImages_[0]),
+                       Bind::storageImage(CLOUD_RESOLVE_RADIANCE, layerImages_[1]),
+                       Bind::storageImage(CLOUD_RESOLVE_BEHIND, layerImages_[2]),
+                       Bind::storageImage(CLOUD_RESOLVE_OUT, cloudTarget_)};
+    CUMULUS_ASSIGN(VkDescriptorSet resolveSet, arena_.set(ctx_, resolve_, rb));
+    CUMULUS_TRY(recordVolumeRasterOrder(cmd, particleSet, resolveSet, timer));
+    vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+  } else {
+    if (timer) timer->begin(cmd, "clouds.particles");
+    vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
+                VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT);
+    // Cleared: transparent (0, 0, 0, 0).
+    vk::beginColorRendering(cmd, cloudTarget_, VK_ATTACHMENT_LOAD_OP_CLEAR);
+    if (count_ > 0) {
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.pipeline());
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.layout(), 0, 1, &particleSet, 0, nullptr);
+      vkCmdDraw(cmd, 36, count_, 0, 0);  // instance order is the back-to-front order
+    }
+    vkCmdEndRendering(cmd);
+    if (timer) timer->end(cmd);
+    vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
   }
-  vkCmdEndRendering(cmd);
-  if (timer) timer->end(cmd);
-  vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
   if (timer) timer->begin(cmd, "clouds.composite");
   vk::dispatch(cmd, composite_, compositeSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);

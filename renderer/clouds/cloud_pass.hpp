@@ -1,15 +1,22 @@
 #pragma once
-// The cloud frame's GPU passes (this stage: particles shaded from the reference-particle LUTs,
-// blended back to front with premultiplied alpha, composited over the sky).
+// The cloud frame's GPU passes: particles shaded from the reference-particle LUTs, merged by
+// volume-aware blending (or plain back-to-front alpha blending, for comparison), composited
+// over the sky.
 #include <memory>
 #include <vector>
 
 #include "atmosphere/atmosphere.hpp"
 #include "lut/cloud_lut_gpu.hpp"
+#include "shared/cloud_bindings.h"
 #include "vk/pipeline.hpp"
 #include "vk/timer.hpp"
 
 namespace cumulus::clouds {
+
+enum class Blending {
+  Volume,  // volume-aware: overlapping particles merge as one medium (lib/volume_blend.glsl)
+  Alpha,   // plain premultiplied "over", back to front
+};
 
 class CloudPass {
  public:
@@ -22,16 +29,28 @@ class CloudPass {
 
   // Uploads per-frame data; call before recording render().
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                vk::Extent3 size);
+                vk::Extent3 size, Blending blending);
+
+  // The premultiplied (radiance, opacity) of the clouds, after record() (RGBA16F).
+  const vk::Image& clouds() const { return cloudTarget_; }
 
  private:
   explicit CloudPass(vk::Context& ctx) : ctx_(ctx) {}
+  Status recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
+                                 vk::GpuTimer* timer);
+
   vk::Context& ctx_;
   vk::Program particles_, composite_;
   vk::Buffer particleBuffer_, frameBuffer_;
   vk::Image cloudTarget_;
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;
+  Blending blending_ = Blending::Volume;
+  // Volume-aware blending in rasterization order.
+  vk::FeedbackRenderPass layerPass_;
+  vk::Program volumeParticles_, resolve_;
+  vk::Image layerImages_[CLOUD_LAYER_ATTACHMENTS];
+  vk::UniqueFramebuffer layerFramebuffer_;
 };
 
 }  // namespace cumulus::clouds

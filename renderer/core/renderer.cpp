@@ -76,16 +76,14 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
   return c;
 }
 
-namespace {
-// Camera-relative view-projection (Vulkan clip space: y down, depth 0..1). Depth only clips.
-glm::mat4 clipFromView(const RenderRequest& r) {
+// Depth only clips.
+glm::mat4 Renderer::clipFromView(const RenderRequest& r) {
   const CameraBasis b = cameraBasis(r.camera.heading_deg, r.camera.pitch_deg, r.camera.roll_deg);
   const glm::dmat4 view = glm::lookAtRH(glm::dvec3(0.0), b.forward, b.up);
   glm::dmat4 proj = glm::perspectiveRH_ZO(radians(r.camera.vfov_deg), double(r.output.width) / r.output.height, 1.0, 1e6);
   proj[1][1] *= -1.0;
   return glm::mat4(proj * view);
 }
-}  // namespace
 
 Result<RenderOutput> Renderer::render(const RenderRequest& request) {
   const auto start = std::chrono::steady_clock::now();
@@ -128,7 +126,8 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
     cf.scatSize = glm::vec4(tables->scattering.size);
     cf.odSize = glm::vec4(tables->opticalDepth.size);
-    CUMULUS_TRY(cloudPass_->upload(particles, cf, size));
+    const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
+    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, blending));
     if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
       final_ = vk::Image();
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));

@@ -53,6 +53,8 @@ class Renderer {
 
   // The per-frame parameters of the sky passes for a request.
   static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request);
+  // Camera-relative view-projection of the particle pass (Vulkan clip space: y down, depth 0..1).
+  static glm::mat4 clipFromView(const RenderRequest& request);
   // The cloud field settings of a request.
   static Result<clouds::CloudSettings> cloudSettings(const RenderRequest& request);
 

@@ -151,6 +151,10 @@ std::vector<SectionSpec> buildSchema() {
                    num("time_s", "Time in seconds (the clouds drift with the wind).", 0.0, 1e7, REF(clouds.time_s)),
                    integer("seed", "Seed of the cloud field (same seed, same clouds).", 0, 2147483647, REF(clouds.seed)),
                    choice("quality", "Particle grid preset.", {"draft", "normal", "high"}, REF(clouds.quality)),
+                   choice("blending",
+                          "How overlapping particles combine: 'volume' merges them as one medium (volume-aware "
+                          "blending), 'alpha' blends each over the next (plain back-to-front, for comparison).",
+                          {"volume", "alpha"}, REF(clouds.blending)),
                    choice("weather_map_png_base64",
                           "Optional coverage map: a base64 PNG whose first channel (0..1) replaces the large-scale "
                           "cloud field; row 0 at the north edge, centred on the origin, repeating.",

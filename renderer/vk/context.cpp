@@ -317,6 +317,19 @@ Status Context::init(const ContextOptions& optionsIn) {
   f13.dynamicRendering = VK_TRUE;
   f13.maintenance4 = VK_TRUE;
   VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &f13, {}};
+  // Ordered read-modify-write of colour attachments (volume-aware blending's fast path): the
+  // extension alone is not enough, its feature must be supported and enabled too.
+  VkPhysicalDeviceRasterizationOrderAttachmentAccessFeaturesEXT roaa{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RASTERIZATION_ORDER_ATTACHMENT_ACCESS_FEATURES_EXT};
+  if (hasExtension(VK_EXT_RASTERIZATION_ORDER_ATTACHMENT_ACCESS_EXTENSION_NAME)) {
+    VkPhysicalDeviceFeatures2 q{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &roaa, {}};
+    vkGetPhysicalDeviceFeatures2(physical_, &q);
+    roaa.pNext = nullptr;
+    roaa.rasterizationOrderDepthAttachmentAccess = VK_FALSE;
+    roaa.rasterizationOrderStencilAttachmentAccess = VK_FALSE;
+    rasterOrderColorAccess_ = roaa.rasterizationOrderColorAttachmentAccess == VK_TRUE;
+    if (rasterOrderColorAccess_) f13.pNext = &roaa;
+  }
   VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   dci.pNext = &f2;
   dci.queueCreateInfoCount = 1;

@@ -73,6 +73,8 @@ class Context {
   const DeviceReport& chosenDevice() const;
   bool validationEnabled() const { return validationEnabled_; }
   bool hasExtension(const char* name) const;
+  // VK_EXT_rasterization_order_attachment_access with rasterizationOrderColorAttachmentAccess.
+  bool rasterOrderColorAccess() const { return rasterOrderColorAccess_; }
   ValidationLog& validationLog() { return log_; }
   const ContextOptions& options() const { return options_; }
   bool lost() const { return lost_; }
@@ -98,6 +100,7 @@ class Context {
   std::vector<DeviceReport> reports_;
   std::vector<std::string> enabledExtensions_;
   bool validationEnabled_ = false;
+  bool rasterOrderColorAccess_ = false;
   bool lost_ = false;
   ValidationLog log_;
   UniqueCommandPool commandPool_;

@@ -21,7 +21,12 @@ Result<UniqueShaderModule> loadModule(Context& ctx, std::string_view name) {
 Status Program::makeLayout(Context& ctx, std::span<const BindingDecl> bindings, uint32_t pushConstantBytes) {
   bindings_.assign(bindings.begin(), bindings.end());
   std::vector<VkDescriptorSetLayoutBinding> lb;
-  for (const auto& b : bindings) lb.push_back({b.binding, b.type, 1, stages_, nullptr});
+  for (const auto& b : bindings) {
+    // Input attachments exist only in fragment shaders.
+    const VkShaderStageFlags st =
+        b.type == VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT ? VkShaderStageFlags(VK_SHADER_STAGE_FRAGMENT_BIT) : stages_;
+    lb.push_back({b.binding, b.type, 1, st, nullptr});
+  }
   VkDescriptorSetLayoutCreateInfo sci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   sci.bindingCount = uint32_t(lb.size());
   sci.pBindings = lb.data();
@@ -84,7 +89,7 @@ Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, s
   VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
   ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
   VkPipelineColorBlendAttachmentState att{};
-  if (state.premultipliedBlend) {
+  if (state.premultipliedBlend && !state.renderPass) {
     att.blendEnable = VK_TRUE;
     att.srcColorBlendFactor = VK_BLEND_FACTOR_ONE;
     att.dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
@@ -94,9 +99,11 @@ Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, s
     att.alphaBlendOp = VK_BLEND_OP_ADD;
   }
   att.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+  const std::vector<VkPipelineColorBlendAttachmentState> atts(state.renderPass ? state.colorAttachmentCount : 1, att);
   VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
-  cb.attachmentCount = 1;
-  cb.pAttachments = &att;
+  if (state.renderPass) cb.flags = VK_PIPELINE_COLOR_BLEND_STATE_CREATE_RASTERIZATION_ORDER_ATTACHMENT_ACCESS_BIT_EXT;
+  cb.attachmentCount = uint32_t(atts.size());
+  cb.pAttachments = atts.data();
   VkDynamicState dyn[] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
   VkPipelineDynamicStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
   ds.dynamicStateCount = 2;
@@ -105,7 +112,12 @@ Result<Program> Program::graphics(Context& ctx, std::string_view vertexShader, s
   rci.colorAttachmentCount = 1;
   rci.pColorAttachmentFormats = &colorFormat;
   VkGraphicsPipelineCreateInfo gci{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
-  gci.pNext = &rci;
+  if (state.renderPass) {
+    gci.renderPass = state.renderPass;
+    gci.subpass = 0;
+  } else {
+    gci.pNext = &rci;
+  }
   gci.stageCount = 2;
   gci.pStages = stages;
   gci.pVertexInputState = &vi;
@@ -128,7 +140,8 @@ Result<DescriptorArena> DescriptorArena::create(Context& ctx, uint32_t maxSets) 
   VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, maxSets * 8},
                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, maxSets * 4},
                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, maxSets * 8},
-                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, maxSets * 8}};
+                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, maxSets * 8},
+                                  {VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT, maxSets * 4}};
   VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   ci.maxSets = maxSets;
   ci.poolSizeCount = uint32_t(std::size(sizes));
@@ -165,7 +178,8 @@ Result<VkDescriptorSet> DescriptorArena::set(Context& ctx, const Program& progra
     w.dstBinding = b.binding;
     w.descriptorCount = 1;
     w.descriptorType = decl->type;
-    if (decl->type == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE || decl->type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) {
+    if (decl->type == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE || decl->type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER ||
+        decl->type == VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT) {
       if (!b.image) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs an image");
       const bool sampled = decl->type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
       if (sampled && !b.sampler) return makeError(ErrorKind::Internal, "binding " + std::to_string(b.binding) + " needs a sampler");
@@ -195,6 +209,80 @@ Result<UniqueSampler> createLinearSampler(Context& ctx, VkSamplerAddressMode u, 
   VkSampler sampler;
   VK_TRY(vkCreateSampler(ctx.device(), &ci, nullptr, &sampler), "vkCreateSampler");
   return UniqueSampler(ctx.device(), sampler);
+}
+
+Result<FeedbackRenderPass> FeedbackRenderPass::create(Context& ctx, VkFormat format, uint32_t attachmentCount) {
+  if (!ctx.rasterOrderColorAccess())
+    return makeError(ErrorKind::Unsupported, "the device lacks rasterizationOrderColorAttachmentAccess "
+                                             "(VK_EXT_rasterization_order_attachment_access)");
+  std::vector<VkAttachmentDescription2> atts(attachmentCount, {VK_STRUCTURE_TYPE_ATTACHMENT_DESCRIPTION_2});
+  std::vector<VkAttachmentReference2> refs(attachmentCount, {VK_STRUCTURE_TYPE_ATTACHMENT_REFERENCE_2});
+  for (uint32_t i = 0; i < attachmentCount; ++i) {
+    atts[i].format = format;
+    atts[i].samples = VK_SAMPLE_COUNT_1_BIT;
+    atts[i].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    atts[i].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+    atts[i].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    atts[i].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    // GENERAL throughout: a feedback loop (attachment and input at once) needs it, and the
+    // images are read by compute passes afterwards in the same layout.
+    atts[i].initialLayout = VK_IMAGE_LAYOUT_GENERAL;
+    atts[i].finalLayout = VK_IMAGE_LAYOUT_GENERAL;
+    refs[i].attachment = i;
+    refs[i].layout = VK_IMAGE_LAYOUT_GENERAL;
+    refs[i].aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
+  }
+  VkSubpassDescription2 sub{VK_STRUCTURE_TYPE_SUBPASS_DESCRIPTION_2};
+  sub.flags = VK_SUBPASS_DESCRIPTION_RASTERIZATION_ORDER_ATTACHMENT_COLOR_ACCESS_BIT_EXT;
+  sub.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+  sub.colorAttachmentCount = attachmentCount;
+  sub.pColorAttachments = refs.data();
+  sub.inputAttachmentCount = attachmentCount;
+  sub.pInputAttachments = refs.data();
+  VkRenderPassCreateInfo2 ci{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO_2};
+  ci.attachmentCount = attachmentCount;
+  ci.pAttachments = atts.data();
+  ci.subpassCount = 1;
+  ci.pSubpasses = &sub;
+  VkRenderPass pass;
+  VK_TRY(vkCreateRenderPass2(ctx.device(), &ci, nullptr, &pass), "vkCreateRenderPass2");
+  FeedbackRenderPass r;
+  r.pass_ = UniqueRenderPass(ctx.device(), pass);
+  r.count_ = attachmentCount;
+  return r;
+}
+
+Result<UniqueFramebuffer> FeedbackRenderPass::framebuffer(Context& ctx, std::span<const Image* const> images) const {
+  if (images.size() != count_) return makeError(ErrorKind::Internal, "framebuffer given the wrong number of images");
+  std::vector<VkImageView> views;
+  for (const Image* i : images) views.push_back(i->view());
+  VkFramebufferCreateInfo ci{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+  ci.renderPass = pass_.get();
+  ci.attachmentCount = count_;
+  ci.pAttachments = views.data();
+  ci.width = images[0]->extent().width;
+  ci.height = images[0]->extent().height;
+  ci.layers = 1;
+  VkFramebuffer fb;
+  VK_TRY(vkCreateFramebuffer(ctx.device(), &ci, nullptr, &fb), "vkCreateFramebuffer");
+  return UniqueFramebuffer(ctx.device(), fb);
+}
+
+void FeedbackRenderPass::begin(VkCommandBuffer cmd, VkFramebuffer fb, Extent3 size,
+                               std::span<const VkClearColorValue> clear) const {
+  std::vector<VkClearValue> values(count_);
+  for (uint32_t i = 0; i < count_ && i < clear.size(); ++i) values[i].color = clear[i];
+  VkRenderPassBeginInfo bi{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+  bi.renderPass = pass_.get();
+  bi.framebuffer = fb;
+  bi.renderArea = {{0, 0}, {size.width, size.height}};
+  bi.clearValueCount = count_;
+  bi.pClearValues = values.data();
+  vkCmdBeginRenderPass(cmd, &bi, VK_SUBPASS_CONTENTS_INLINE);
+  VkViewport vp{0.0f, 0.0f, float(size.width), float(size.height), 0.0f, 1.0f};
+  VkRect2D sc{{0, 0}, {size.width, size.height}};
+  vkCmdSetViewport(cmd, 0, 1, &vp);
+  vkCmdSetScissor(cmd, 0, 1, &sc);
 }
 
 void beginColorRendering(VkCommandBuffer cmd, const Image& target, VkAttachmentLoadOp load) {

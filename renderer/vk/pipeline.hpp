@@ -21,6 +21,35 @@ struct GraphicsState {
   VkCullModeFlags cullMode = VK_CULL_MODE_NONE;
   // Premultiplied-alpha "over", drawn back to front: dst = src + (1 - src.a) dst (all channels).
   bool premultipliedBlend = false;
+  // Subpass 0 of this render pass (a FeedbackRenderPass) instead of dynamic rendering; its
+  // colour attachments are written without blending and read back in rasterization order.
+  VkRenderPass renderPass = VK_NULL_HANDLE;
+  uint32_t colorAttachmentCount = 1;
+};
+
+// A render pass of one subpass whose colour attachments (all of one format, GENERAL layout,
+// cleared on load) are also its input attachments, read with
+// VK_EXT_rasterization_order_attachment_access: each fragment sees what the fragments drawn
+// before it at its pixel wrote, in primitive order, with no barriers. Needs
+// Context::rasterOrderColorAccess().
+class FeedbackRenderPass {
+ public:
+  static Result<FeedbackRenderPass> create(Context& ctx, VkFormat format, uint32_t attachmentCount);
+  FeedbackRenderPass() = default;
+  FeedbackRenderPass(FeedbackRenderPass&&) noexcept = default;
+  FeedbackRenderPass& operator=(FeedbackRenderPass&&) noexcept = default;
+  VkRenderPass get() const { return pass_.get(); }
+  uint32_t attachmentCount() const { return count_; }
+
+  // A framebuffer over `images` (attachmentCount() of them, same size, made with
+  // COLOR_ATTACHMENT and INPUT_ATTACHMENT usage).
+  Result<UniqueFramebuffer> framebuffer(Context& ctx, std::span<const Image* const> images) const;
+  // Begins the pass, clearing attachment i to clear[i], with viewport and scissor set.
+  void begin(VkCommandBuffer cmd, VkFramebuffer fb, Extent3 size, std::span<const VkClearColorValue> clear) const;
+
+ private:
+  UniqueRenderPass pass_;
+  uint32_t count_ = 0;
 };
 
 class Program {
@@ -61,6 +90,7 @@ struct Bind {
   uint32_t binding;
   const Image* image = nullptr;    // storage image, or sampled with `sampler` (GENERAL layout)
   const Buffer* buffer = nullptr;  // uniform or storage buffer (whole range)
+  // (an INPUT_ATTACHMENT binding takes `image` too)
   VkSampler sampler = VK_NULL_HANDLE;
   static Bind storageImage(uint32_t b, const Image& i) { return {b, &i, nullptr, VK_NULL_HANDLE}; }
   static Bind buffer_(uint32_t b, const Buffer& buf) { return {b, nullptr, &buf, VK_NULL_HANDLE}; }

@@ -49,6 +49,8 @@ commands:
   bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
                                clouds) after a warm-up, print per-pass and whole-frame medians
       --repeat N (7) --size WxH (1280x720)
+      --set PATH=VALUE[,...]   override request fields of every scene, e.g.
+                               --set clouds.blending=alpha,clouds.quality=draft
   version                      print the renderer version
 
 common options:
@@ -74,7 +76,7 @@ struct Options {
 
 const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
-                                               "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather"};
+                                               "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set"};
 const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
@@ -231,6 +233,28 @@ const std::map<std::string, std::string> kBenchScenes = {
     {"overcast", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.9}})"},
 };
 
+// Applies "a.b=value,c=value" to a request body; a value that is not JSON is a string.
+Result<nlohmann::json> applyOverrides(nlohmann::json body, const std::string& overrides) {
+  std::stringstream list(overrides);
+  std::string item;
+  while (std::getline(list, item, ',')) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0)
+      return makeError(ErrorKind::InvalidArgument, "--set expects PATH=VALUE, got '" + item + "'");
+    nlohmann::json* node = &body;
+    std::stringstream path(item.substr(0, eq));
+    std::string key;
+    while (std::getline(path, key, '.')) {
+      if (!node->is_object()) return makeError(ErrorKind::InvalidArgument, "--set: '" + item.substr(0, eq) + "' is not an object path");
+      node = &(*node)[key];
+    }
+    const std::string value = item.substr(eq + 1);
+    nlohmann::json parsed = nlohmann::json::parse(value, nullptr, false);
+    *node = parsed.is_discarded() ? nlohmann::json(value) : parsed;
+  }
+  return body;
+}
+
 int cmdBench(const Options& o) {
   int repeat = 7, width = 1280, height = 720;
   if (auto r = o.get("--repeat")) {
@@ -250,7 +274,14 @@ int cmdBench(const Options& o) {
   auto renderer = Renderer::create(rendererOptions(o));
   if (!renderer) return fail(renderer.error());
   for (const auto& n : names) {
-    ParseOutcome parsed = parseRequest(kBenchScenes.at(n));
+    nlohmann::json body = nlohmann::json::parse(kBenchScenes.at(n));
+    if (auto set = o.get("--set")) {
+      auto b = applyOverrides(std::move(body), *set);
+      if (!b) return usageError(b.error().message);
+      body = std::move(b).value();
+    }
+    ParseOutcome parsed = parseRequest(body);
+    if (!parsed.ok()) return usageError("--set makes an invalid request:\n" + parsed.describe());
     parsed.request.output.width = width;
     parsed.request.output.height = height;
     // One warm-up render: shader compilation and table loading are not the frame's cost.

@@ -4,14 +4,7 @@
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
 
-#define CLOUD_BINDING_PARTICLES 6
-#define CLOUD_BINDING_FRAME 7
-#define CLOUD_BINDING_ATMOSPHERE 8
-#define CLOUD_BINDING_SKY_FRAME 9
-#define CLOUD_BINDING_TRANSMITTANCE 10
-#define CLOUD_BINDING_IRRADIANCE 11
-#define CLOUD_BINDING_AERIAL_INSCATTER 12
-#define CLOUD_BINDING_AERIAL_TRANSMITTANCE 13
+#include "shared/cloud_bindings.h"
 
 layout(std430, binding = CLOUD_BINDING_PARTICLES) readonly buffer Particles { CloudParticle particles[]; };
 layout(std140, binding = CLOUD_BINDING_FRAME) uniform CloudFrame { CloudFrameParams cloudFrame; };

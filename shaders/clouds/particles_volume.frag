@@ -1,0 +1,34 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Volume-aware blending in rasterization order (VK_EXT_rasterization_order_attachment_access):
+// each fragment reads its pixel's open layer and what is behind it from the attachments the
+// previous particles wrote, merges itself in (lib/volume_blend.glsl) and writes them back.
+#include "clouds/common.glsl"
+#include "clouds/shading.glsl"
+#include "lib/volume_blend.glsl"
+layout(location = 0) in vec3 inViewPos;
+layout(location = 1) flat in uint inParticle;
+layout(location = 2) flat in vec4 inSunLight;
+layout(location = 3) flat in vec3 inAmbient;
+layout(location = 4) flat in vec3 inAerialTransmittance;
+layout(location = 5) flat in vec3 inAerialInscatter;
+layout(input_attachment_index = 0, binding = CLOUD_BINDING_LAYER_EXTENT) uniform subpassInput inLayerExtent;
+layout(input_attachment_index = 1, binding = CLOUD_BINDING_LAYER_RADIANCE) uniform subpassInput inLayerRadiance;
+layout(input_attachment_index = 2, binding = CLOUD_BINDING_BEHIND) uniform subpassInput inBehind;
+layout(location = 0) out vec4 outLayerExtent;    // front_m, back_m, tau
+layout(location = 1) out vec4 outLayerRadiance;  // rgb
+layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittance
+
+void main() {
+  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter);
+  ParticleFragment f = shadeParticle(particles[inParticle], normalize(inViewPos), light);
+  if (!f.hit) discard;
+  vec4 extent = subpassLoad(inLayerExtent);
+  VolumeBlendState s;
+  s.open = vbLayer(extent.x, extent.y, extent.z, subpassLoad(inLayerRadiance).rgb);
+  s.behind = subpassLoad(inBehind);
+  s = vbAdd(s, vbLayer(f.front_m, f.back_m, f.tau, f.color));
+  outLayerExtent = vec4(s.open.front_m, s.open.back_m, s.open.tau, 0.0);
+  outLayerRadiance = vec4(s.open.radiance, 0.0);
+  outBehind = s.behind;
+}

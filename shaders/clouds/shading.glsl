@@ -1,0 +1,89 @@
+// One particle at one pixel, shared by the particle fragment shaders: the view ray against the
+// ellipsoid (cut flat at the cloud base), optical depth from the reference particle's LUT,
+// single scattering (LUT x phase) plus multiple scattering (LUT) in sunlight, an ambient
+// skylight term, then the air in front. Needs clouds/common.glsl.
+
+// Flat per-particle inputs (the vertex shader evaluates them once per particle).
+struct ParticleLight {
+  Vec4 sun;                  // rgb: solar irradiance x transmittance at the particle; a: occlusion
+  Vec3 ambient;              // isotropic ambient radiance
+  Vec3 aerialTransmittance;  // of the air between the camera and the particle
+  Vec3 aerialInscatter;
+};
+
+struct ParticleFragment {
+  bool hit;
+  Real front_m, back_m;  // the chord along the view ray, metres from the camera
+  Real tau;              // its optical depth
+  Vec3 color;            // premultiplied radiance reaching the camera (after the air in front)
+};
+
+// `dir`: unit view direction in the camera-relative frame (camera at the origin).
+ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, ParticleLight light) {
+  ParticleFragment f;
+  f.hit = false;
+  // Into the particle's unit-sphere frame: rows are the axes divided by the radii.
+  Vec3 rel = -p.centre_m.xyz;
+  Vec3 q = Vec3(dot(rel, p.axisX.xyz) / p.axisX.w, dot(rel, p.axisY.xyz) / p.axisY.w, dot(rel, p.axisZ.xyz) / p.axisZ.w);
+  Vec3 dq = Vec3(dot(dir, p.axisX.xyz) / p.axisX.w, dot(dir, p.axisY.xyz) / p.axisY.w, dot(dir, p.axisZ.xyz) / p.axisZ.w);
+  // |q + t dq| = 1 with t in metres along the world ray: a t^2 + 2 b t + c = 0. The
+  // discriminant b^2 - a c cancels badly for far particles (|q| ~ 200 at 40 km) in float; the
+  // same value as a (1 - |closest point|^2) does not.
+  Real a = dot(dq, dq), b = dot(q, dq);
+  Real tMid = -b / a;
+  Vec3 closest = q + dq * tMid;
+  Real disc = a * (1.0 - dot(closest, closest));
+  if (disc <= 0.0) return f;
+  Real halfChord = sqrt(disc) / a;
+  Real t0 = tMid - halfChord, t1 = tMid + halfChord;
+  t0 = max(t0, 0.0);  // the camera may be inside the particle
+  // Flat base: keep the part of the chord above the cut plane y = extra.y of the unit sphere.
+  Real cut = p.extra.y;
+  if (abs(dq.y) > 1e-9) {
+    Real tc = (cut - q.y) / dq.y;
+    if (dq.y > 0.0) t0 = max(t0, tc); else t1 = min(t1, tc);
+  } else if (q.y < cut) {
+    return f;
+  }
+  if (t1 <= t0) return f;
+  Real sigma = p.centre_m.w;
+  if (cloudFrame.lut.z > 0.5) {
+    // Test medium: homogeneous, emitting the source extra.w, no air in front (checks blending
+    // against an exact ray march; see tests/clouds_gpu_test.cpp).
+    f.tau = sigma * (t1 - t0);
+    f.color = Vec3(p.extra.w) * (1.0 - exp(-f.tau));
+  } else {
+    Vec3 entry = normalize(q + dq * t0);
+    Vec3 localDir = normalize(dq);
+    // Optical depth: the LUT's mean density along the chord (at the particle's rotation), times
+    // the particle's extinction and the world length of the (cut) chord.
+    Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
+    Real density = sampleOpticalDepth(unit, IVec4(cloudFrame.odSize)).x;
+    f.tau = sigma * density * (t1 - t0);
+    Real opacity = 1.0 - exp(-f.tau);
+    // Scattering: the homogeneous-sphere LUTs at the particle's optical radius.
+    Vec3 sunLocal = normalize(Vec3(dot(cloudFrame.toSun.xyz, p.axisX.xyz) / p.axisX.w,
+                                   dot(cloudFrame.toSun.xyz, p.axisY.xyz) / p.axisY.w,
+                                   dot(cloudFrame.toSun.xyz, p.axisZ.xyz) / p.axisZ.w));
+    Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
+    Real level = scatLevel(sigma * max(density, 0.05) * meanRadius, cloudFrame.lut.x);
+    Vec2 s = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
+    Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
+    // Sunlight: single scattering is shadowed by the occluders between the particle and the sun;
+    // multiple scattering sees occlusion^(1/4): light that scattered on its way diffuses around
+    // and through the occluders, which the per-particle LUT cannot know (heuristic; without it a
+    // particle under another is black).
+    Real occlusion = light.sun.a;
+    Vec3 radiance = light.sun.rgb * (s.x * phase * occlusion + s.y * sqrt(sqrt(occlusion)));
+    // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
+    // field of radiance L sends L back (heuristic scale in lut.y).
+    radiance += light.ambient * (cloudFrame.lut.y * opacity);
+    // The air between the particle and the camera.
+    f.color = radiance * light.aerialTransmittance + light.aerialInscatter * opacity;
+  }
+  if (f.tau < 1e-4) return f;  // invisible: opacity below 1e-4
+  f.hit = true;
+  f.front_m = t0;
+  f.back_m = t1;
+  return f;
+}

@@ -1,0 +1,27 @@
+// Bindings of the cloud passes (shaders/clouds/*), shared with renderer/clouds/cloud_pass.cpp.
+// 0 and 1 are the reference-particle LUTs (shared/cloud_lut_constants.h).
+#ifndef CUMULUS_SHARED_CLOUD_BINDINGS_H
+#define CUMULUS_SHARED_CLOUD_BINDINGS_H
+// Particle pass (both blending modes).
+#define CLOUD_BINDING_PARTICLES 6            // storage buffer of CloudParticle, back to front
+#define CLOUD_BINDING_FRAME 7                // uniform CloudFrameParams
+#define CLOUD_BINDING_ATMOSPHERE 8           // uniform AtmosphereParams
+#define CLOUD_BINDING_SKY_FRAME 9            // uniform SkyFrameParams
+#define CLOUD_BINDING_TRANSMITTANCE 10       // storage images of the atmosphere's tables
+#define CLOUD_BINDING_IRRADIANCE 11
+#define CLOUD_BINDING_AERIAL_INSCATTER 12
+#define CLOUD_BINDING_AERIAL_TRANSMITTANCE 13
+// Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
+#define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau
+#define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance
+#define CLOUD_BINDING_BEHIND 16              // committed: radiance, transmittance
+#define CLOUD_LAYER_ATTACHMENTS 3
+// Resolve and composite (compute): storage images.
+#define CLOUD_RESOLVE_EXTENT 0
+#define CLOUD_RESOLVE_RADIANCE 1
+#define CLOUD_RESOLVE_BEHIND 2
+#define CLOUD_RESOLVE_OUT 3
+#define CLOUD_COMPOSITE_SKY 0
+#define CLOUD_COMPOSITE_CLOUDS 1
+#define CLOUD_COMPOSITE_OUT 2
+#endif

@@ -1,0 +1,193 @@
+// The cloud particle pass on the GPU: volume-aware blending of two intersecting homogeneous
+// ellipsoids against a brute-force ray march, pixel by pixel; plain alpha blending, on the same
+// scene, visibly is not a merge.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <optional>
+#include <glm/gtc/packing.hpp>
+
+#include "atmosphere/atmosphere.hpp"
+#include "atmosphere/settings.hpp"
+#include "clouds/cloud_pass.hpp"
+#include "common/geometry.hpp"
+#include "core/renderer.hpp"
+#include "emission_march.hpp"
+#include "gpu_fixture.hpp"
+#include "lut_fixture.hpp"
+
+namespace cumulus::clouds {
+namespace {
+
+using test::gpu;
+
+// The GPU result passes through the RGBA16F cloud target, rounded toward zero on lavapipe: up
+// to one half-float ulp, 2^-10 relative. Single-precision geometry adds kAbsTolerance (in units
+// of the source) at most; it needs the well-conditioned discriminant of shading.glsl (the
+// textbook b^2 - ac was 3 ulp off at the silhouettes and failed this test).
+constexpr double kHalfTolerance = 1.0 / 1024.0;
+constexpr double kAbsTolerance = 2e-4;
+constexpr int kMarchSteps = 4000;  // error O(step^2) per boundary: < 1e-6 here
+
+struct Ellipsoid {
+  glm::dvec3 centre_m;  // camera-relative
+  glm::dmat3 axes;      // columns: unit axes
+  glm::dvec3 radii_m;
+  double sigma, source;
+};
+
+lut::gpu::CloudParticle toGpu(const Ellipsoid& e) {
+  lut::gpu::CloudParticle p{};
+  p.centre_m = glm::vec4(glm::vec3(e.centre_m), float(e.sigma));
+  p.axisX = glm::vec4(glm::vec3(e.axes[0]), float(e.radii_m.x));
+  p.axisY = glm::vec4(glm::vec3(e.axes[1]), float(e.radii_m.y));
+  p.axisZ = glm::vec4(glm::vec3(e.axes[2]), float(e.radii_m.z));
+  p.extra = glm::vec4(0.0f, -2.0f, 1.0f, float(e.source));  // cut below the ellipsoid: none
+  return p;
+}
+
+std::optional<test::Segment> chord(const Ellipsoid& e, glm::dvec3 dir) {
+  glm::dvec3 q(0.0), dq(0.0);
+  for (int i = 0; i < 3; ++i) {
+    q[i] = glm::dot(-e.centre_m, e.axes[i]) / e.radii_m[i];
+    dq[i] = glm::dot(dir, e.axes[i]) / e.radii_m[i];
+  }
+  const double a = glm::dot(dq, dq), b = glm::dot(q, dq), c = glm::dot(q, q) - 1.0;
+  const double disc = b * b - a * c;
+  if (disc <= 0.0) return std::nullopt;
+  const double t0 = std::max(0.0, (-b - std::sqrt(disc)) / a), t1 = (-b + std::sqrt(disc)) / a;
+  if (t1 <= t0) return std::nullopt;
+  return test::Segment{t0, t1, e.sigma, e.source};
+}
+
+class CloudsGpu : public test::GpuTest {
+ protected:
+  static void SetUpTestSuite() {
+    auto atm = atmosphere::Atmosphere::create(gpu());
+    ASSERT_TRUE(atm.ok()) << atm.error().message;
+    atm_ = std::move(atm).value().release();
+    auto rep = atm_->prepare(atmosphere::toGpu(atmosphere::AtmosphereSettings{}), nullptr);
+    ASSERT_TRUE(rep.ok()) << rep.error().message;
+    auto tex = lut::CloudLutTextures::create(gpu(), test::smallCloudTables());
+    ASSERT_TRUE(tex.ok()) << tex.error().message;
+    luts_ = new lut::CloudLutTextures(std::move(tex).value());
+    auto pass = CloudPass::create(gpu());
+    ASSERT_TRUE(pass.ok()) << pass.error().message;
+    pass_ = std::move(pass).value().release();
+  }
+  static void TearDownTestSuite() {
+    delete pass_;
+    delete luts_;
+    delete atm_;
+  }
+
+  // Renders the particles (back to front) with a camera looking north from 2 m; returns the
+  // cloud target's premultiplied (radiance, opacity) per pixel.
+  std::vector<glm::vec4> render(const std::vector<Ellipsoid>& ellipsoids, Blending blending) {
+    std::vector<lut::gpu::CloudParticle> particles;
+    for (const auto& e : ellipsoids) particles.push_back(toGpu(e));
+    lut::gpu::CloudFrameParams cf{};
+    const glm::mat4 m = Renderer::clipFromView(request_);
+    cf.clipFromView0 = m[0];
+    cf.clipFromView1 = m[1];
+    cf.clipFromView2 = m[2];
+    cf.clipFromView3 = m[3];
+    cf.toSun = glm::vec4(0.0f, 1.0f, 0.0f, 0.9f);
+    cf.lut = glm::vec4(float(luts_->minOpticalRadius()), 1.0f, 1.0f, 0.0f);  // z = 1: the test medium
+    cf.scatSize = glm::vec4(luts_->scatteringSize());
+    cf.odSize = glm::vec4(luts_->opticalDepthSize());
+    const vk::Extent3 size{uint32_t(request_.output.width), uint32_t(request_.output.height), 1};
+    EXPECT_TRUE(pass_->upload(particles, cf, size, blending).ok());
+    if (!sky_.get()) {
+      sky_ = std::move(vk::Image::create(gpu(), size, atmosphere::Atmosphere::kFormat,
+                                         VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT)).value();
+      out_ = std::move(vk::Image::create(gpu(), size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT)).value();
+    }
+    atm_->setFrame(Renderer::frameParams(request_));
+    Status recorded;
+    EXPECT_TRUE(gpu().submitAndWait([&](VkCommandBuffer cmd) {
+      atm_->recordSkyView(cmd, nullptr);
+      atm_->recordAerial(cmd, nullptr);
+      atm_->recordSky(cmd, sky_, nullptr);
+      recorded = pass_->record(cmd, *luts_, *atm_, sky_, out_, nullptr);
+    }).ok());
+    EXPECT_TRUE(recorded.ok()) << recorded.error().message;
+    auto bytes = pass_->clouds().readback(gpu());
+    EXPECT_TRUE(bytes.ok());
+    std::vector<glm::vec4> px(size.width * size.height);
+    const auto* h = reinterpret_cast<const uint16_t*>(bytes->data());
+    for (size_t i = 0; i < px.size(); ++i)
+      for (int c = 0; c < 4; ++c) px[i][c] = glm::unpackHalf1x16(h[4 * i + c]);
+    return px;
+  }
+
+  // The view direction of pixel (x, y)'s centre, from the same matrix the GPU uses.
+  glm::dvec3 rayOf(int x, int y) const {
+    const glm::dmat4 inv = glm::inverse(glm::dmat4(Renderer::clipFromView(request_)));
+    const glm::dvec2 ndc((x + 0.5) / request_.output.width * 2.0 - 1.0, (y + 0.5) / request_.output.height * 2.0 - 1.0);
+    const glm::dvec4 p = inv * glm::dvec4(ndc, 0.5, 1.0);
+    return glm::normalize(glm::dvec3(p) / p.w);
+  }
+
+  static RenderRequest makeRequest() {
+    RenderRequest r;
+    r.camera.position_m = {0.0, 2.0, 0.0};
+    r.camera.heading_deg = 0.0;
+    r.camera.pitch_deg = 0.0;
+    r.camera.vfov_deg = 30.0;
+    r.output.width = 96;
+    r.output.height = 72;
+    return r;
+  }
+
+  RenderRequest request_ = makeRequest();
+  vk::Image sky_, out_;
+  static atmosphere::Atmosphere* atm_;
+  static lut::CloudLutTextures* luts_;
+  static CloudPass* pass_;
+};
+atmosphere::Atmosphere* CloudsGpu::atm_ = nullptr;
+lut::CloudLutTextures* CloudsGpu::luts_ = nullptr;
+CloudPass* CloudsGpu::pass_ = nullptr;
+
+TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
+  if (!gpu().rasterOrderColorAccess()) GTEST_SKIP() << "no rasterization-order attachment access";
+  const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
+  const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
+  // Two intersecting ellipsoids ~10 m ahead, the second turned, denser and three times as bright.
+  const double c = std::cos(0.6), s = std::sin(0.6);
+  const glm::dmat3 turned(glm::dvec3(c, 0.0, s), glm::dvec3(0.0, 1.0, 0.0), glm::dvec3(-s, 0.0, c));
+  const Ellipsoid far{forward * 10.5 + right * 0.5 + up * 0.2, turned, {1.2, 1.0, 0.9}, 1.5, 3.0};
+  const Ellipsoid near{forward * 10.0 - right * 0.5, glm::dmat3(right, up, glm::cross(right, up)), {1.5, 0.9, 1.0}, 0.8, 1.0};
+  const auto volume = render({far, near}, Blending::Volume);
+  const auto alpha = render({far, near}, Blending::Alpha);
+  double worst = 0.0, worstAlpha = 0.0;
+  int both = 0, failures = 0;
+  for (int y = 0; y < request_.output.height; ++y)
+    for (int x = 0; x < request_.output.width; ++x) {
+      const glm::dvec3 dir = rayOf(x, y);
+      std::vector<test::Segment> segs;
+      for (const auto* e : {&far, &near})
+        if (auto sgm = chord(*e, dir)) segs.push_back(*sgm);
+      const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
+      const glm::vec4 got = volume[size_t(y * request_.output.width + x)];
+      const double err = std::abs(got.x - ref.radiance);
+      const double errAlpha = std::abs(got.w - (1.0 - ref.transmittance));
+      worst = std::max(worst, err);
+      if (segs.size() == 2) {
+        ++both;
+        worstAlpha = std::max(worstAlpha, std::abs(alpha[size_t(y * request_.output.width + x)].x - ref.radiance));
+      }
+      const double bound = kHalfTolerance * ref.radiance + kAbsTolerance;
+      if ((err > bound || errAlpha > kHalfTolerance + kAbsTolerance) && ++failures <= 5)
+        ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << got.x << " / " << got.w << ", march " << ref.radiance
+                      << " / " << 1.0 - ref.transmittance << " (" << segs.size() << " particles)";
+    }
+  EXPECT_EQ(failures, 0);
+  EXPECT_GT(both, 300) << "the ellipsoids must overlap on screen";
+  EXPECT_GT(worstAlpha, 20.0 * (kHalfTolerance * 3.0 + kAbsTolerance)) << "alpha blending must differ where they overlap";
+  std::printf("worst radiance error: %.2e volume-aware, %.2e alpha (%d pixels see both)\n", worst, worstAlpha, both);
+}
+
+}  // namespace
+}  // namespace cumulus::clouds
