@@ -18,6 +18,7 @@ set(CUMULUS_SHADER_SOURCES
   clouds/particles.frag
   clouds/particles_volume.frag
   clouds/resolve.comp
+  clouds/light.comp
   clouds/composite.comp
 )
 

@@ -14,7 +14,7 @@ constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
       {CLOUD_BINDING_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                         \
       {CLOUD_BINDING_SKY_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {CLOUD_BINDING_TRANSMITTANCE, kStorageImage}, \
       {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
-      {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}
+      {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
 constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
 constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
@@ -43,6 +43,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
   CUMULUS_ASSIGN(p->particles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles.frag",
                                                       kParticleBindings, 0, kCloudFormat, state));
   CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, 0));
+  CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->frameBuffer_, vk::Buffer::create(ctx, sizeof(lut::gpu::CloudFrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                                      vk::Buffer::Memory::HostVisible));
   if (ctx.rasterOrderColorAccess()) {
@@ -69,6 +70,12 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     particleBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(particleBuffer_, vk::Buffer::create(ctx_, bytes * 2, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                        vk::Buffer::Memory::HostVisible));
+  }
+  if (!lightBuffer_.get() || lightBuffer_.size() < particleBuffer_.size() / sizeof(lut::gpu::CloudParticle) * sizeof(lut::gpu::CloudParticleLight)) {
+    lightBuffer_ = vk::Buffer();
+    CUMULUS_ASSIGN(lightBuffer_, vk::Buffer::create(ctx_, particleBuffer_.size() / sizeof(lut::gpu::CloudParticle) *
+                                                              sizeof(lut::gpu::CloudParticleLight),
+                                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
   }
   if (!particles.empty()) std::memcpy(particleBuffer_.mapped(), particles.data(), particles.size() * sizeof(particles[0]));
   std::memcpy(frameBuffer_.mapped(), &frame, sizeof frame);
@@ -127,7 +134,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   using vk::Bind;
   const bool volume = blending_ == Blending::Volume;
   // A fresh arena per frame: the particle buffer may have been replaced.
-  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 3));
+  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 4));
   std::vector<Bind> pb = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
                           Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLES, particleBuffer_),
@@ -137,7 +144,9 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::storageImage(CLOUD_BINDING_TRANSMITTANCE, atm.transmittance()),
                           Bind::storageImage(CLOUD_BINDING_IRRADIANCE, atm.irradiance()),
                           Bind::storageImage(CLOUD_BINDING_AERIAL_INSCATTER, atm.aerialInscatter()),
-                          Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance())};
+                          Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
+                          Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_)};
+  CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
   if (volume) {
     pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_EXTENT, layerImages_[0]));
     pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_RADIANCE, layerImages_[1]));
@@ -149,6 +158,13 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
 
   const vk::Extent3 e = out.extent();
+  if (timer) timer->begin(cmd, "clouds.light");
+  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
+  vk::dispatch(cmd, light_, lightSet, &count_, sizeof count_, {std::max(count_, 1u), 1, 1}, {64, 1, 1});
+  if (timer) timer->end(cmd);
+  vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+              VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
   if (volume) {
     const Bind rb[] = {Bind::storageImage(CLOUD_RESOLVE_EXTENT, layerImages_[0]),
                        Bind::storageImage(CLOUD_RESOLVE_RADIANCE, layerImages_[1]),

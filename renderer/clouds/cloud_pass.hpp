@@ -40,8 +40,8 @@ class CloudPass {
                                  vk::GpuTimer* timer);
 
   vk::Context& ctx_;
-  vk::Program particles_, composite_;
-  vk::Buffer particleBuffer_, frameBuffer_;
+  vk::Program particles_, composite_, light_;
+  vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_;
   vk::Image cloudTarget_;
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;

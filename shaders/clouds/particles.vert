@@ -1,9 +1,9 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Each particle is drawn as its oriented bounding box (36 vertices from gl_VertexIndex, no
-// vertex buffers); the light reaching it and the air between it and the camera are evaluated
-// once per particle here and passed flat.
+// vertex buffers); its light (clouds/light.comp) is passed on flat.
 #include "clouds/common.glsl"
+layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) readonly buffer Lights { CloudParticleLight lights[]; };
 layout(location = 0) out vec3 outViewPos;          // camera-relative position on the box
 layout(location = 1) flat out uint outParticle;
 layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x transmittance at the particle; a: occlusion
@@ -22,17 +22,9 @@ void main() {
   outParticle = uint(gl_InstanceIndex);
   mat4 clipFromView = mat4(cloudFrame.clipFromView0, cloudFrame.clipFromView1, cloudFrame.clipFromView2, cloudFrame.clipFromView3);
   gl_Position = clipFromView * vec4(pos, 1.0);
-  Vec3 world = p.centre_m.xyz + frame.cameraPosition_m.xyz;
-  PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
-  outSunLight = vec4(atmosphere.solarIrradiance * light.sunTransmittance, p.extra.z);
-  // Ambient light as an isotropic radiance: the sky above (its irradiance E_sky) and the lit
-  // ground below (albedo x what reaches the ground), each hemisphere L = E / pi, averaged.
-  Vec3 groundPoint = Vec3(world.x, 0.0, world.z);
-  PointLight ground = lightAtPoint(atmosphere, groundPoint, cloudFrame.toSun.xyz);
-  Real muSunGround = max(dot(normalize(planetPosition(atmosphere, groundPoint)), cloudFrame.toSun.xyz), 0.0);
-  Vec3 fromBelow = atmosphere.groundAlbedo * (atmosphere.solarIrradiance * ground.sunTransmittance * muSunGround + ground.skyIrradiance);
-  outAmbient = (light.skyIrradiance + fromBelow) / (2.0 * ATMO_PI);
-  AerialSample ap = aerialPerspectiveAt(frame, world);
-  outAerialTransmittance = ap.transmittance;
-  outAerialInscatter = ap.inscatter;
+  CloudParticleLight light = lights[gl_InstanceIndex];
+  outSunLight = light.sun;
+  outAmbient = light.ambient.rgb;
+  outAerialTransmittance = light.aerialTransmittance.rgb;
+  outAerialInscatter = light.aerialInscatter.rgb;
 }

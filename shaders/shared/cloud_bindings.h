@@ -11,6 +11,7 @@
 #define CLOUD_BINDING_IRRADIANCE 11
 #define CLOUD_BINDING_AERIAL_INSCATTER 12
 #define CLOUD_BINDING_AERIAL_TRANSMITTANCE 13
+#define CLOUD_BINDING_PARTICLE_LIGHT 17      // storage buffer of CloudParticleLight (written by light.comp)
 // Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
 #define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau
 #define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance

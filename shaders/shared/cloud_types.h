@@ -23,6 +23,15 @@ struct CloudParticle {
   Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z = sunlight fraction after occlusion, w unused
 };
 
+// The light reaching one particle and the air in front of it, evaluated once per particle
+// (clouds/light.comp) for every pixel the particle covers.
+struct CloudParticleLight {
+  Vec4 sun;                  // rgb: solar irradiance x transmittance at the particle; a: occlusion
+  Vec4 ambient;              // rgb: isotropic ambient radiance
+  Vec4 aerialTransmittance;  // rgb: of the air between the camera and the particle
+  Vec4 aerialInscatter;      // rgb
+};
+
 // Per-frame inputs of the cloud particle pass.
 struct CloudFrameParams {
   Vec4 clipFromView0;  // rows 0..3 of the camera-relative view-projection matrix (column-major
