@@ -27,7 +27,8 @@ using test::gpu;
 // textbook b^2 - ac was 3 ulp off at the silhouettes and failed this test).
 constexpr double kHalfTolerance = 1.0 / 1024.0;
 constexpr double kAbsTolerance = 2e-4;
-constexpr int kMarchSteps = 4000;  // error O(step^2) per boundary: < 1e-6 here
+constexpr int kMarchSteps = 4000;
+constexpr double kContactMargin_m = 0.5;  // error O(step^2) per boundary: < 1e-6 here
 
 struct Ellipsoid {
   glm::dvec3 centre_m;  // camera-relative
@@ -83,7 +84,7 @@ class CloudsGpu : public test::GpuTest {
 
   // Renders the particles (back to front) with a camera looking north from 2 m; returns the
   // cloud target's premultiplied (radiance, opacity) per pixel.
-  std::vector<glm::vec4> render(const std::vector<Ellipsoid>& ellipsoids, Blending blending) {
+  std::vector<glm::vec4> render(const std::vector<Ellipsoid>& ellipsoids, Blending blending, int downscale = 1) {
     std::vector<lut::gpu::CloudParticle> particles;
     for (const auto& e : ellipsoids) particles.push_back(toGpu(e));
     lut::gpu::CloudFrameParams cf{};
@@ -97,7 +98,7 @@ class CloudsGpu : public test::GpuTest {
     cf.scatSize = glm::vec4(luts_->scatteringSize());
     cf.odSize = glm::vec4(luts_->opticalDepthSize());
     const vk::Extent3 size{uint32_t(request_.output.width), uint32_t(request_.output.height), 1};
-    EXPECT_TRUE(pass_->upload(particles, cf, size, blending).ok());
+    EXPECT_TRUE(pass_->upload(particles, cf, size, downscale, blending).ok());
     if (!sky_.get()) {
       sky_ = std::move(vk::Image::create(gpu(), size, atmosphere::Atmosphere::kFormat,
                                          VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT)).value();
@@ -118,6 +119,14 @@ class CloudsGpu : public test::GpuTest {
     const auto* h = reinterpret_cast<const uint16_t*>(bytes->data());
     for (size_t i = 0; i < px.size(); ++i)
       for (int c = 0; c < 4; ++c) px[i][c] = glm::unpackHalf1x16(h[4 * i + c]);
+    return px;
+  }
+
+  static std::vector<glm::vec4> readFloat(const vk::Image& image) {
+    auto bytes = image.readback(gpu());
+    EXPECT_TRUE(bytes.ok());
+    std::vector<glm::vec4> px(bytes->size() / sizeof(glm::vec4));
+    std::memcpy(px.data(), bytes->data(), px.size() * sizeof(glm::vec4));
     return px;
   }
 
@@ -187,6 +196,43 @@ TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
   EXPECT_GT(both, 300) << "the ellipsoids must overlap on screen";
   EXPECT_GT(worstAlpha, 20.0 * (kHalfTolerance * 3.0 + kAbsTolerance)) << "alpha blending must differ where they overlap";
   std::printf("worst radiance error: %.2e volume-aware, %.2e alpha (%d pixels see both)\n", worst, worstAlpha, both);
+}
+
+TEST_F(CloudsGpu, ReducedResolutionKeepsTheGroundInFrontOfClouds) {
+  // An ellipsoid half below the ground, 12 m ahead of a camera 2 m up, drawn at full and 1/4
+  // resolution. Where the ground is nearer than the ellipsoid the output is exactly the sky (the
+  // fragment cut and the depth-aware upsample both hold); above the cut the cloud is there. At
+  // 1/4 resolution a low-resolution texel's depth is that of its own ray, so within a texel of
+  // the contact line the test compares with another ray's depth: kContactMargin_m spares those
+  // pixels (measured: none fails beyond 0.3 m here; without the depth test 86 pixels fail).
+  if (!gpu().rasterOrderColorAccess()) GTEST_SKIP() << "no rasterization-order attachment access";
+  const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
+  request_.camera.pitch_deg = -5.0;
+  const Ellipsoid e{basis.forward * 12.0 - glm::dvec3(0.0, 2.0, 0.0), glm::dmat3(1.0), {2.0, 1.5, 2.0}, 2.0, 1.0};
+  for (int downscale : {1, 4}) {
+    render({e}, Blending::Volume, downscale);
+    const auto out = readFloat(out_), sky = readFloat(sky_);
+    int hidden = 0, cloudy = 0, missing = 0;
+    for (int y = 0; y < request_.output.height; ++y)
+      for (int x = 0; x < request_.output.width; ++x) {
+        const glm::dvec3 dir = rayOf(x, y);
+        const auto c = chord(e, dir);
+        if (!c) continue;
+        // The ground plane is 2 m below (the planet's curvature is nothing over 20 m).
+        const double ground = dir.y < 0.0 ? 2.0 / -dir.y : 1e30;
+        const size_t i = size_t(y * request_.output.width + x);
+        if (ground < c->front_m - (downscale == 1 ? 0.0 : kContactMargin_m)) {
+          ++hidden;
+          EXPECT_EQ(out[i], sky[i]) << "pixel (" << x << ", " << y << ") shows a cloud behind the ground, downscale " << downscale;
+        } else if (ground > c->front_m + 0.5 && c->back_m - c->front_m > 0.5) {
+          ++cloudy;
+          if (glm::length(glm::vec3(out[i]) - glm::vec3(sky[i])) < 0.05f) ++missing;
+        }
+      }
+    EXPECT_GT(hidden, 200) << downscale;
+    EXPECT_GT(cloudy, 200) << downscale;
+    EXPECT_LT(missing, cloudy / 50) << "the cloud above the ground must show, downscale " << downscale;
+  }
 }
 
 }  // namespace

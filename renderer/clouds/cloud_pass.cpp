@@ -21,12 +21,17 @@ constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_RADIANCE, kInput},
                                                        {CLOUD_BINDING_BEHIND, kInput}};
 #undef CLOUD_PARTICLE_BINDINGS
-constexpr vk::BindingDecl kCompositeBindings[] = {
-    {CLOUD_COMPOSITE_SKY, kStorageImage}, {CLOUD_COMPOSITE_CLOUDS, kStorageImage}, {CLOUD_COMPOSITE_OUT, kStorageImage}};
+constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorageImage},
+                                                  {CLOUD_COMPOSITE_CLOUDS, kStorageImage},
+                                                  {CLOUD_COMPOSITE_OUT, kStorageImage},
+                                                  {CLOUD_COMPOSITE_DEPTH, kStorageImage},
+                                                  {CLOUD_COMPOSITE_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                                  {CLOUD_COMPOSITE_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
 constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageImage},
                                                 {CLOUD_RESOLVE_RADIANCE, kStorageImage},
                                                 {CLOUD_RESOLVE_BEHIND, kStorageImage},
-                                                {CLOUD_RESOLVE_OUT, kStorageImage}};
+                                                {CLOUD_RESOLVE_OUT, kStorageImage},
+                                                {CLOUD_RESOLVE_DEPTH, kStorageImage}};
 constexpr VkFormat kCloudFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // blendable on every device
 // The open layer's distances need float: half has 3 significant digits, metres go to 40 km.
 constexpr VkFormat kLayerFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
@@ -42,7 +47,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
   state.premultipliedBlend = true;
   CUMULUS_ASSIGN(p->particles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles.frag",
                                                       kParticleBindings, 0, kCloudFormat, state));
-  CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, 0));
+  CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->frameBuffer_, vk::Buffer::create(ctx, sizeof(lut::gpu::CloudFrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                                      vk::Buffer::Memory::HostVisible));
@@ -60,7 +65,12 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
 }
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                         vk::Extent3 size, Blending blending) {
+                         vk::Extent3 outputSize, int downscale, Blending blending) {
+  if (downscale != 1 && downscale != 2 && downscale != 4)
+    return makeError(ErrorKind::InvalidArgument, "cloud downscale must be 1, 2 or 4, got " + std::to_string(downscale));
+  // Rounded up: the viewport maps the whole frame onto it either way.
+  const vk::Extent3 size{(outputSize.width + uint32_t(downscale) - 1) / uint32_t(downscale),
+                         (outputSize.height + uint32_t(downscale) - 1) / uint32_t(downscale), 1};
   if (blending == Blending::Volume && !ctx_.rasterOrderColorAccess())
     return makeError(ErrorKind::Unsupported,
                      "volume-aware blending needs VK_EXT_rasterization_order_attachment_access on this device");
@@ -84,6 +94,8 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     cloudTarget_ = vk::Image();
     CUMULUS_ASSIGN(cloudTarget_, vk::Image::create(ctx_, size, kCloudFormat,
                                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
+    cloudDepth_ = vk::Image();
+    CUMULUS_ASSIGN(cloudDepth_, vk::Image::create(ctx_, size, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
   if (blending == Blending::Volume &&
       (!layerFramebuffer_ || layerImages_[0].extent().width != size.width || layerImages_[0].extent().height != size.height)) {
@@ -153,8 +165,12 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     pb.push_back(Bind::storageImage(CLOUD_BINDING_BEHIND, layerImages_[2]));
   }
   CUMULUS_ASSIGN(VkDescriptorSet particleSet, arena_.set(ctx_, volume ? volumeParticles_ : particles_, pb));
-  const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKY, sky), Bind::storageImage(CLOUD_COMPOSITE_CLOUDS, cloudTarget_),
-                     Bind::storageImage(CLOUD_COMPOSITE_OUT, out)};
+  const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKY, sky),
+                     Bind::storageImage(CLOUD_COMPOSITE_CLOUDS, cloudTarget_),
+                     Bind::storageImage(CLOUD_COMPOSITE_OUT, out),
+                     Bind::storageImage(CLOUD_COMPOSITE_DEPTH, cloudDepth_),
+                     Bind::buffer_(CLOUD_COMPOSITE_ATMOSPHERE, atm.paramsBuffer()),
+                     Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer())};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
 
   const vk::Extent3 e = out.extent();
@@ -169,7 +185,8 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     const Bind rb[] = {Bind::storageImage(CLOUD_RESOLVE_EXTENT, layerImages_[0]),
                        Bind::storageImage(CLOUD_RESOLVE_RADIANCE, layerImages_[1]),
                        Bind::storageImage(CLOUD_RESOLVE_BEHIND, layerImages_[2]),
-                       Bind::storageImage(CLOUD_RESOLVE_OUT, cloudTarget_)};
+                       Bind::storageImage(CLOUD_RESOLVE_OUT, cloudTarget_),
+                       Bind::storageImage(CLOUD_RESOLVE_DEPTH, cloudDepth_)};
     CUMULUS_ASSIGN(VkDescriptorSet resolveSet, arena_.set(ctx_, resolve_, rb));
     CUMULUS_TRY(recordVolumeRasterOrder(cmd, particleSet, resolveSet, timer));
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
@@ -192,7 +209,9 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                 VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
   }
   if (timer) timer->begin(cmd, "clouds.composite");
-  vk::dispatch(cmd, composite_, compositeSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
+  // Plain alpha blending keeps no depth: its clouds are taken as in front of the ground.
+  const uint32_t hasDepth = volume ? 1u : 0u;
+  vk::dispatch(cmd, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);

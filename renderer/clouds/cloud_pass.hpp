@@ -28,10 +28,12 @@ class CloudPass {
                 const vk::Image& sky, const vk::Image& out, vk::GpuTimer* timer);
 
   // Uploads per-frame data; call before recording render().
+  // The particles are drawn at 1/downscale (1, 2 or 4) of outputSize and upsampled.
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                vk::Extent3 size, Blending blending);
+                vk::Extent3 outputSize, int downscale, Blending blending);
 
-  // The premultiplied (radiance, opacity) of the clouds, after record() (RGBA16F).
+  // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
+  // record() (RGBA16F).
   const vk::Image& clouds() const { return cloudTarget_; }
 
  private:
@@ -42,7 +44,7 @@ class CloudPass {
   vk::Context& ctx_;
   vk::Program particles_, composite_, light_;
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_;
-  vk::Image cloudTarget_;
+  vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;
   Blending blending_ = Blending::Volume;

@@ -36,6 +36,7 @@ Result<Quality> qualityPreset(const std::string& name) {
     q.cellsPerSide = 12;
     q.layersPerCell = 1;
     q.cutoffDistance_m = 30000.0;
+    q.downscale = 4;
   } else if (name == "normal") {
     // the defaults
   } else if (name == "high") {
@@ -44,6 +45,7 @@ Result<Quality> qualityPreset(const std::string& name) {
     q.cellsPerSide = 20;
     q.layersPerCell = 3;
     q.cutoffDistance_m = 60000.0;
+    q.downscale = 1;
   } else {
     return makeError(ErrorKind::InvalidArgument, "unknown quality preset '" + name + "' (draft, normal, high)");
   }

@@ -18,6 +18,7 @@ struct Quality {
   int cellsPerSide = 16;          // of each ring's square (a multiple of 4)
   int layersPerCell = 2;          // stacked particles per cell
   double cutoffDistance_m = 40000.0;  // particles fade out over the last 20 % of it
+  int downscale = 2;              // particles drawn at 1/downscale of the output resolution (1, 2, 4)
 };
 Result<Quality> qualityPreset(const std::string& name);  // "draft", "normal", "high"
 

@@ -67,6 +67,9 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
   c.time_s = r.clouds.time_s;
   c.seed = uint64_t(r.clouds.seed);
   CUMULUS_ASSIGN(c.quality, clouds::qualityPreset(r.clouds.quality));
+  if (r.clouds.resolution == "full") c.quality.downscale = 1;
+  else if (r.clouds.resolution == "half") c.quality.downscale = 2;
+  else if (r.clouds.resolution == "quarter") c.quality.downscale = 4;
   c.planetRadius_m = r.atmosphere.planetRadius_m;
   if (!r.clouds.weather_map_png_base64.empty()) {
     auto m = clouds::decodeWeatherMap(r.clouds.weather_map_png_base64, r.clouds.weather_map_extent_m);
@@ -127,7 +130,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     cf.scatSize = glm::vec4(tables->scattering.size);
     cf.odSize = glm::vec4(tables->opticalDepth.size);
     const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
-    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, blending));
+    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending));
     if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
       final_ = vk::Image();
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));

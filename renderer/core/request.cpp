@@ -151,6 +151,10 @@ std::vector<SectionSpec> buildSchema() {
                    num("time_s", "Time in seconds (the clouds drift with the wind).", 0.0, 1e7, REF(clouds.time_s)),
                    integer("seed", "Seed of the cloud field (same seed, same clouds).", 0, 2147483647, REF(clouds.seed)),
                    choice("quality", "Particle grid preset.", {"draft", "normal", "high"}, REF(clouds.quality)),
+                   choice("resolution",
+                          "Resolution the particles are drawn at, then upsampled: 'full', 'half', 'quarter', or "
+                          "'preset' (the quality preset's: draft quarter, normal half, high full).",
+                          {"preset", "full", "half", "quarter"}, REF(clouds.resolution)),
                    choice("blending",
                           "How overlapping particles combine: 'volume' merges them as one medium (volume-aware "
                           "blending), 'alpha' blends each over the next (plain back-to-front, for comparison).",

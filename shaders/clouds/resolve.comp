@@ -10,6 +10,7 @@ layout(binding = CLOUD_RESOLVE_EXTENT, rgba32f) uniform readonly image2D layerEx
 layout(binding = CLOUD_RESOLVE_RADIANCE, rgba32f) uniform readonly image2D layerRadiance;
 layout(binding = CLOUD_RESOLVE_BEHIND, rgba32f) uniform readonly image2D behind;
 layout(binding = CLOUD_RESOLVE_OUT, rgba16f) uniform writeonly image2D cloudImage;
+layout(binding = CLOUD_RESOLVE_DEPTH, r32f) uniform writeonly image2D cloudDepth;
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   ivec2 s = imageSize(cloudImage);
@@ -20,4 +21,6 @@ void main() {
   st.behind = imageLoad(behind, p);
   vec4 r = vbResolve(st);
   imageStore(cloudImage, p, vec4(r.rgb, 1.0 - r.a));
+  // The open layer is the nearest (particles arrive back to front); none: nothing in front.
+  imageStore(cloudDepth, p, vec4(st.open.tau > 0.0 ? st.open.front_m : 3.0e38));
 }

@@ -45,6 +45,9 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, ParticleLight light) {
   } else if (q.y < cut) {
     return f;
   }
+  // The ground hides what lies beyond it (seen from above the layer, near the horizon).
+  Real ground = distanceToGround(atmosphere, frame.cameraPosition_m.xyz, dir);
+  if (ground >= 0.0) t1 = min(t1, ground);
   if (t1 <= t0) return f;
   Real sigma = p.centre_m.w;
   if (cloudFrame.lut.z > 0.5) {

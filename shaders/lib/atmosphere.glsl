@@ -472,6 +472,14 @@ CUMULUS_FN Vec3 planetPosition(AtmosphereParams atm, Vec3 world_m) {
   return world_m + Vec3(0.0, atm.bottomRadius_m, 0.0);
 }
 
+// Distance from world_m along the unit direction dir to the ground, or -1 when the ray misses it.
+CUMULUS_FN Real distanceToGround(AtmosphereParams atm, Vec3 world_m, Vec3 dir) {
+  Vec3 p = planetPosition(atm, world_m);
+  Real r = length(p);
+  Real mu = dot(p, dir) / r;
+  return rayIntersectsGround(atm, r, mu) ? distanceToBottomBoundary(atm, r, mu) : -1.0;
+}
+
 // View direction through pixel (x, y) (row 0 at the top, pixel centres at +0.5).
 CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
   Vec2 ndc = Vec2(2.0 * pixel.x / frame.projection.z - 1.0, 1.0 - 2.0 * pixel.y / frame.projection.w);

@@ -22,7 +22,11 @@
 #define CLOUD_RESOLVE_RADIANCE 1
 #define CLOUD_RESOLVE_BEHIND 2
 #define CLOUD_RESOLVE_OUT 3
+#define CLOUD_RESOLVE_DEPTH 4                // R32F: distance to the nearest cloud layer's front
 #define CLOUD_COMPOSITE_SKY 0
-#define CLOUD_COMPOSITE_CLOUDS 1
+#define CLOUD_COMPOSITE_CLOUDS 1             // at the particles' resolution
 #define CLOUD_COMPOSITE_OUT 2
+#define CLOUD_COMPOSITE_DEPTH 3              // at the particles' resolution
+#define CLOUD_COMPOSITE_ATMOSPHERE 4
+#define CLOUD_COMPOSITE_FRAME 5
 #endif
