@@ -19,6 +19,7 @@ set(CUMULUS_SHADER_SOURCES
   clouds/particles_volume.frag
   clouds/resolve.comp
   clouds/light.comp
+  clouds/blend.comp
   clouds/composite.comp
 )
 

@@ -75,8 +75,12 @@ class CloudsGpu : public test::GpuTest {
     auto pass = CloudPass::create(gpu());
     ASSERT_TRUE(pass.ok()) << pass.error().message;
     pass_ = std::move(pass).value().release();
+    auto compute = CloudPass::create(gpu(), BlendPath::Compute);
+    ASSERT_TRUE(compute.ok()) << compute.error().message;
+    computePass_ = std::move(compute).value().release();
   }
   static void TearDownTestSuite() {
+    delete computePass_;
     delete pass_;
     delete luts_;
     delete atm_;
@@ -84,7 +88,9 @@ class CloudsGpu : public test::GpuTest {
 
   // Renders the particles (back to front) with a camera looking north from 2 m; returns the
   // cloud target's premultiplied (radiance, opacity) per pixel.
-  std::vector<glm::vec4> render(const std::vector<Ellipsoid>& ellipsoids, Blending blending, int downscale = 1) {
+  std::vector<glm::vec4> render(const std::vector<Ellipsoid>& ellipsoids, Blending blending, int downscale = 1,
+                                CloudPass* pass = nullptr) {
+    if (!pass) pass = pass_;
     std::vector<lut::gpu::CloudParticle> particles;
     for (const auto& e : ellipsoids) particles.push_back(toGpu(e));
     lut::gpu::CloudFrameParams cf{};
@@ -98,7 +104,7 @@ class CloudsGpu : public test::GpuTest {
     cf.scatSize = glm::vec4(luts_->scatteringSize());
     cf.odSize = glm::vec4(luts_->opticalDepthSize());
     const vk::Extent3 size{uint32_t(request_.output.width), uint32_t(request_.output.height), 1};
-    EXPECT_TRUE(pass_->upload(particles, cf, size, downscale, blending).ok());
+    EXPECT_TRUE(pass->upload(particles, cf, size, downscale, blending).ok());
     if (!sky_.get()) {
       sky_ = std::move(vk::Image::create(gpu(), size, atmosphere::Atmosphere::kFormat,
                                          VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT)).value();
@@ -110,10 +116,10 @@ class CloudsGpu : public test::GpuTest {
       atm_->recordSkyView(cmd, nullptr);
       atm_->recordAerial(cmd, nullptr);
       atm_->recordSky(cmd, sky_, nullptr);
-      recorded = pass_->record(cmd, *luts_, *atm_, sky_, out_, nullptr);
+      recorded = pass->record(cmd, *luts_, *atm_, sky_, out_, nullptr);
     }).ok());
     EXPECT_TRUE(recorded.ok()) << recorded.error().message;
-    auto bytes = pass_->clouds().readback(gpu());
+    auto bytes = pass->clouds().readback(gpu());
     EXPECT_TRUE(bytes.ok());
     std::vector<glm::vec4> px(size.width * size.height);
     const auto* h = reinterpret_cast<const uint16_t*>(bytes->data());
@@ -153,49 +159,54 @@ class CloudsGpu : public test::GpuTest {
   vk::Image sky_, out_;
   static atmosphere::Atmosphere* atm_;
   static lut::CloudLutTextures* luts_;
-  static CloudPass* pass_;
+  static CloudPass* pass_;         // the device's preferred path (raster order on lavapipe)
+  static CloudPass* computePass_;  // the portable path
 };
 atmosphere::Atmosphere* CloudsGpu::atm_ = nullptr;
 lut::CloudLutTextures* CloudsGpu::luts_ = nullptr;
 CloudPass* CloudsGpu::pass_ = nullptr;
+CloudPass* CloudsGpu::computePass_ = nullptr;
 
 TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
-  if (!gpu().rasterOrderColorAccess()) GTEST_SKIP() << "no rasterization-order attachment access";
-  const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
-  const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
-  // Two intersecting ellipsoids ~10 m ahead, the second turned, denser and three times as bright.
-  const double c = std::cos(0.6), s = std::sin(0.6);
-  const glm::dmat3 turned(glm::dvec3(c, 0.0, s), glm::dvec3(0.0, 1.0, 0.0), glm::dvec3(-s, 0.0, c));
-  const Ellipsoid far{forward * 10.5 + right * 0.5 + up * 0.2, turned, {1.2, 1.0, 0.9}, 1.5, 3.0};
-  const Ellipsoid near{forward * 10.0 - right * 0.5, glm::dmat3(right, up, glm::cross(right, up)), {1.5, 0.9, 1.0}, 0.8, 1.0};
-  const auto volume = render({far, near}, Blending::Volume);
-  const auto alpha = render({far, near}, Blending::Alpha);
-  double worst = 0.0, worstAlpha = 0.0;
-  int both = 0, failures = 0;
-  for (int y = 0; y < request_.output.height; ++y)
-    for (int x = 0; x < request_.output.width; ++x) {
-      const glm::dvec3 dir = rayOf(x, y);
-      std::vector<test::Segment> segs;
-      for (const auto* e : {&far, &near})
-        if (auto sgm = chord(*e, dir)) segs.push_back(*sgm);
-      const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
-      const glm::vec4 got = volume[size_t(y * request_.output.width + x)];
-      const double err = std::abs(got.x - ref.radiance);
-      const double errAlpha = std::abs(got.w - (1.0 - ref.transmittance));
-      worst = std::max(worst, err);
-      if (segs.size() == 2) {
-        ++both;
-        worstAlpha = std::max(worstAlpha, std::abs(alpha[size_t(y * request_.output.width + x)].x - ref.radiance));
+  for (CloudPass* pass : {pass_, computePass_}) {
+    SCOPED_TRACE(toString(pass->path()));
+    const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
+    const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
+    // Two intersecting ellipsoids ~10 m ahead, the second turned, denser and three times as bright.
+    const double c = std::cos(0.6), s = std::sin(0.6);
+    const glm::dmat3 turned(glm::dvec3(c, 0.0, s), glm::dvec3(0.0, 1.0, 0.0), glm::dvec3(-s, 0.0, c));
+    const Ellipsoid far{forward * 10.5 + right * 0.5 + up * 0.2, turned, {1.2, 1.0, 0.9}, 1.5, 3.0};
+    const Ellipsoid near{forward * 10.0 - right * 0.5, glm::dmat3(right, up, glm::cross(right, up)), {1.5, 0.9, 1.0}, 0.8, 1.0};
+    const auto volume = render({far, near}, Blending::Volume, 1, pass);
+    const auto alpha = render({far, near}, Blending::Alpha, 1, pass);
+    double worst = 0.0, worstAlpha = 0.0;
+    int both = 0, failures = 0;
+    for (int y = 0; y < request_.output.height; ++y)
+      for (int x = 0; x < request_.output.width; ++x) {
+        const glm::dvec3 dir = rayOf(x, y);
+        std::vector<test::Segment> segs;
+        for (const auto* e : {&far, &near})
+          if (auto sgm = chord(*e, dir)) segs.push_back(*sgm);
+        const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
+        const glm::vec4 got = volume[size_t(y * request_.output.width + x)];
+        const double err = std::abs(got.x - ref.radiance);
+        const double errAlpha = std::abs(got.w - (1.0 - ref.transmittance));
+        worst = std::max(worst, err);
+        if (segs.size() == 2) {
+          ++both;
+          worstAlpha = std::max(worstAlpha, std::abs(alpha[size_t(y * request_.output.width + x)].x - ref.radiance));
+        }
+        const double bound = kHalfTolerance * ref.radiance + kAbsTolerance;
+        if ((err > bound || errAlpha > kHalfTolerance + kAbsTolerance) && ++failures <= 5)
+          ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << got.x << " / " << got.w << ", march " << ref.radiance
+                        << " / " << 1.0 - ref.transmittance << " (" << segs.size() << " particles)";
       }
-      const double bound = kHalfTolerance * ref.radiance + kAbsTolerance;
-      if ((err > bound || errAlpha > kHalfTolerance + kAbsTolerance) && ++failures <= 5)
-        ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << got.x << " / " << got.w << ", march " << ref.radiance
-                      << " / " << 1.0 - ref.transmittance << " (" << segs.size() << " particles)";
-    }
-  EXPECT_EQ(failures, 0);
-  EXPECT_GT(both, 300) << "the ellipsoids must overlap on screen";
-  EXPECT_GT(worstAlpha, 20.0 * (kHalfTolerance * 3.0 + kAbsTolerance)) << "alpha blending must differ where they overlap";
-  std::printf("worst radiance error: %.2e volume-aware, %.2e alpha (%d pixels see both)\n", worst, worstAlpha, both);
+    EXPECT_EQ(failures, 0);
+    EXPECT_GT(both, 300) << "the ellipsoids must overlap on screen";
+    EXPECT_GT(worstAlpha, 20.0 * (kHalfTolerance * 3.0 + kAbsTolerance)) << "alpha blending must differ where they overlap";
+    std::printf("%s: worst radiance error %.2e volume-aware, %.2e alpha (%d pixels see both)\n", toString(pass->path()), worst,
+                worstAlpha, both);
+  }
 }
 
 TEST_F(CloudsGpu, ReducedResolutionKeepsTheGroundInFrontOfClouds) {
@@ -205,33 +216,35 @@ TEST_F(CloudsGpu, ReducedResolutionKeepsTheGroundInFrontOfClouds) {
   // 1/4 resolution a low-resolution texel's depth is that of its own ray, so within a texel of
   // the contact line the test compares with another ray's depth: kContactMargin_m spares those
   // pixels (measured: none fails beyond 0.3 m here; without the depth test 86 pixels fail).
-  if (!gpu().rasterOrderColorAccess()) GTEST_SKIP() << "no rasterization-order attachment access";
   const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
   request_.camera.pitch_deg = -5.0;
   const Ellipsoid e{basis.forward * 12.0 - glm::dvec3(0.0, 2.0, 0.0), glm::dmat3(1.0), {2.0, 1.5, 2.0}, 2.0, 1.0};
-  for (int downscale : {1, 4}) {
-    render({e}, Blending::Volume, downscale);
-    const auto out = readFloat(out_), sky = readFloat(sky_);
-    int hidden = 0, cloudy = 0, missing = 0;
-    for (int y = 0; y < request_.output.height; ++y)
-      for (int x = 0; x < request_.output.width; ++x) {
-        const glm::dvec3 dir = rayOf(x, y);
-        const auto c = chord(e, dir);
-        if (!c) continue;
-        // The ground plane is 2 m below (the planet's curvature is nothing over 20 m).
-        const double ground = dir.y < 0.0 ? 2.0 / -dir.y : 1e30;
-        const size_t i = size_t(y * request_.output.width + x);
-        if (ground < c->front_m - (downscale == 1 ? 0.0 : kContactMargin_m)) {
-          ++hidden;
-          EXPECT_EQ(out[i], sky[i]) << "pixel (" << x << ", " << y << ") shows a cloud behind the ground, downscale " << downscale;
-        } else if (ground > c->front_m + 0.5 && c->back_m - c->front_m > 0.5) {
-          ++cloudy;
-          if (glm::length(glm::vec3(out[i]) - glm::vec3(sky[i])) < 0.05f) ++missing;
+  for (CloudPass* pass : {pass_, computePass_}) {
+    for (int downscale : {1, 4}) {
+      SCOPED_TRACE(toString(pass->path()));
+      render({e}, Blending::Volume, downscale, pass);
+      const auto out = readFloat(out_), sky = readFloat(sky_);
+      int hidden = 0, cloudy = 0, missing = 0;
+      for (int y = 0; y < request_.output.height; ++y)
+        for (int x = 0; x < request_.output.width; ++x) {
+          const glm::dvec3 dir = rayOf(x, y);
+          const auto c = chord(e, dir);
+          if (!c) continue;
+          // The ground plane is 2 m below (the planet's curvature is nothing over 20 m).
+          const double ground = dir.y < 0.0 ? 2.0 / -dir.y : 1e30;
+          const size_t i = size_t(y * request_.output.width + x);
+          if (ground < c->front_m - (downscale == 1 ? 0.0 : kContactMargin_m)) {
+            ++hidden;
+            EXPECT_EQ(out[i], sky[i]) << "pixel (" << x << ", " << y << ") shows a cloud behind the ground, downscale " << downscale;
+          } else if (ground > c->front_m + 0.5 && c->back_m - c->front_m > 0.5) {
+            ++cloudy;
+            if (glm::length(glm::vec3(out[i]) - glm::vec3(sky[i])) < 0.05f) ++missing;
+          }
         }
-      }
-    EXPECT_GT(hidden, 200) << downscale;
-    EXPECT_GT(cloudy, 200) << downscale;
-    EXPECT_LT(missing, cloudy / 50) << "the cloud above the ground must show, downscale " << downscale;
+      EXPECT_GT(hidden, 200) << downscale;
+      EXPECT_GT(cloudy, 200) << downscale;
+      EXPECT_LT(missing, cloudy / 50) << "the cloud above the ground must show, downscale " << downscale;
+    }
   }
 }
 

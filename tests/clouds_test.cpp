@@ -6,6 +6,10 @@
 #include <tuple>
 
 #include "clouds/field.hpp"
+#include "clouds/tiles.hpp"
+#include "lut/noise.hpp"
+
+#include <glm/gtc/matrix_transform.hpp>
 
 namespace cumulus::clouds {
 namespace {
@@ -232,6 +236,75 @@ TEST(Base64, RoundTripsAndRejectsGarbage) {
   EXPECT_FALSE(base64Decode("TW=Fu").has_value());
   EXPECT_FALSE(base64Decode("T$Fu").has_value());
 }
+
+TEST(TileLists, EveryCoveredPixelIsInItsTileInOrderAndTheRectanglesAreTight) {
+  const glm::ivec2 size(96, 64);
+  const int tile = 8;
+  glm::dmat4 proj = glm::perspectiveRH_ZO(glm::radians(50.0), double(size.x) / size.y, 1.0, 1e6);
+  proj[1][1] *= -1.0;
+  const glm::dmat4 clipFromView = proj * glm::lookAtRH(glm::dvec3(0.0), glm::dvec3(0.3, 0.1, -1.0), glm::dvec3(0.0, 1.0, 0.0));
+  const glm::dmat4 viewFromClip = glm::inverse(clipFromView);
+  lut::Pcg32 rng(3);
+  std::vector<lut::gpu::CloudParticle> ps;
+  for (int i = 0; i < 60; ++i) {
+    // Around the view direction, some near (even around the camera), some behind, some off screen.
+    const glm::dvec3 c(rng.uniform() * 40.0 - 20.0, rng.uniform() * 30.0 - 15.0, -(rng.uniform() * 60.0 - 8.0));
+    const double angle = rng.uniform() * 6.283;
+    const glm::dvec3 ax(std::cos(angle), 0.0, std::sin(angle)), ay(0.0, 1.0, 0.0);
+    const glm::dvec3 az = glm::cross(ax, ay);
+    lut::gpu::CloudParticle p{};
+    p.centre_m = glm::vec4(glm::vec3(c), 1.0f);
+    p.axisX = glm::vec4(glm::vec3(ax), float(1.0 + 4.0 * rng.uniform()));
+    p.axisY = glm::vec4(glm::vec3(ay), float(1.0 + 3.0 * rng.uniform()));
+    p.axisZ = glm::vec4(glm::vec3(az), float(1.0 + 4.0 * rng.uniform()));
+    ps.push_back(p);
+  }
+  const TileLists t = binParticles(ps, glm::mat4(clipFromView), size, tile);
+  ASSERT_EQ(t.offsets.size(), size_t(t.tilesX * t.tilesY + 1));
+  for (int k = 0; k < t.tilesX * t.tilesY; ++k)
+    for (uint32_t j = t.offsets[size_t(k)] + 1; j < t.offsets[size_t(k) + 1]; ++j)
+      EXPECT_LT(t.particles[j - 1], t.particles[j]) << "tile " << k << " keeps the particles' order";
+  auto inTile = [&](int tx, int ty, uint32_t i) {
+    const size_t k = size_t(ty * t.tilesX + tx);
+    return std::find(t.particles.begin() + t.offsets[k], t.particles.begin() + t.offsets[k + 1], i) !=
+           t.particles.begin() + t.offsets[k + 1];
+  };
+  int covered = 0, spare = 0, tiles = 0;
+  for (uint32_t i = 0; i < ps.size(); ++i) {
+    const auto& p = ps[i];
+    glm::ivec2 lo(1 << 20), hi(-1);
+    for (int y = 0; y < size.y; ++y)
+      for (int x = 0; x < size.x; ++x) {
+        const glm::dvec4 h = viewFromClip * glm::dvec4((x + 0.5) / size.x * 2.0 - 1.0, (y + 0.5) / size.y * 2.0 - 1.0, 0.5, 1.0);
+        const glm::dvec3 dir = glm::normalize(glm::dvec3(h) / h.w);
+        glm::dvec3 q, dq;
+        const glm::vec4 axes[3] = {p.axisX, p.axisY, p.axisZ};
+        for (int a = 0; a < 3; ++a) {
+          q[a] = glm::dot(-glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(axes[a]))) / axes[a].w;
+          dq[a] = glm::dot(dir, glm::dvec3(glm::vec3(axes[a]))) / axes[a].w;
+        }
+        const double A = glm::dot(dq, dq), B = glm::dot(q, dq), C = glm::dot(q, q) - 1.0;
+        if (B * B - A * C <= 0.0 || (-B + std::sqrt(B * B - A * C)) / A <= 0.0) continue;  // misses, or behind
+        ++covered;
+        EXPECT_TRUE(inTile(x / tile, y / tile, i)) << "particle " << i << " covers pixel (" << x << ", " << y << ")";
+        lo = glm::min(lo, glm::ivec2(x, y) / tile);
+        hi = glm::max(hi, glm::ivec2(x, y) / tile);
+      }
+    // Tight: a particle in front of the camera plane is listed at most one tile beyond the tiles
+    // its pixels touch on each side.
+    if (hi.x < 0) continue;
+    for (int ty = 0; ty < t.tilesY; ++ty)
+      for (int tx = 0; tx < t.tilesX; ++tx)
+        if (inTile(tx, ty, i)) {
+          ++tiles;
+          const bool near = tx >= lo.x - 1 && tx <= hi.x + 1 && ty >= lo.y - 1 && ty <= hi.y + 1;
+          if (!near) ++spare;
+        }
+  }
+  EXPECT_GT(covered, 2000);
+  EXPECT_LT(spare, tiles / 10) << "only particles reaching the camera plane may cover every tile";
+}
+
 
 }  // namespace
 }  // namespace cumulus::clouds

@@ -289,6 +289,23 @@ TEST(GoldenClouds, VolumeAwareAndAlphaBlending) {
   EXPECT_GT(m->relativeRmse, 20.0 * kGoldenRelativeRmse);
 }
 
+TEST(GoldenClouds, PortableComputePathMatchesTheRasterOrderGolden) {
+  // The compute path (tile lists, one invocation per pixel) runs the same shading and merge as
+  // the raster-order path; only the view ray is formed differently (camera basis vs the
+  // interpolated box position), so they agree to float rounding, far inside the golden bound.
+  RendererOptions o;
+  o.vulkan = test::validatedOptions();
+  o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+  o.cloudBlendPath = clouds::BlendPath::Compute;
+  auto r = Renderer::create(o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  auto out = (*r)->render(loadScene("clouds_midday"));
+  ASSERT_TRUE(out.ok()) << out.error().message;
+  EXPECT_EQ((*r)->cloudBlendPath(), clouds::BlendPath::Compute);
+  test::expectNoValidationMessages((*r)->context());
+  checkGolden("clouds_midday", out->image);
+}
+
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
        {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {

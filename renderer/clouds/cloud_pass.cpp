@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include "clouds/tiles.hpp"
+
 namespace cumulus::clouds {
 namespace {
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
@@ -20,6 +22,11 @@ constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
                                                        {CLOUD_BINDING_LAYER_RADIANCE, kInput},
                                                        {CLOUD_BINDING_BEHIND, kInput}};
+constexpr vk::BindingDecl kBlendBindings[] = {CLOUD_PARTICLE_BINDINGS,
+                                              {CLOUD_BINDING_TILE_OFFSETS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                              {CLOUD_BINDING_TILE_PARTICLES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                              {CLOUD_BINDING_TILE_CLOUDS, kStorageImage},
+                                              {CLOUD_BINDING_TILE_DEPTH, kStorageImage}};
 #undef CLOUD_PARTICLE_BINDINGS
 constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorageImage},
                                                   {CLOUD_COMPOSITE_CLOUDS, kStorageImage},
@@ -35,10 +42,40 @@ constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageI
 constexpr VkFormat kCloudFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // blendable on every device
 // The open layer's distances need float: half has 3 significant digits, metres go to 40 km.
 constexpr VkFormat kLayerFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
+
+// Grows a host-visible storage buffer to hold `bytes` (at least 1) and copies them in.
+Status fillBuffer(vk::Context& ctx, vk::Buffer& buffer, const void* data, size_t bytes) {
+  const VkDeviceSize need = std::max<VkDeviceSize>(bytes, 4);
+  if (!buffer.get() || buffer.size() < need) {
+    buffer = vk::Buffer();
+    CUMULUS_ASSIGN(buffer, vk::Buffer::create(ctx, need * 2, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::HostVisible));
+  }
+  if (bytes) std::memcpy(buffer.mapped(), data, bytes);
+  return {};
+}
 }  // namespace
 
-Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
+const char* toString(BlendPath path) {
+  switch (path) {
+    case BlendPath::Auto: return "auto";
+    case BlendPath::RasterOrder: return "raster-order";
+    case BlendPath::Compute: return "compute";
+  }
+  return "?";
+}
+
+Result<BlendPath> parseBlendPath(const std::string& name) {
+  for (BlendPath p : {BlendPath::Auto, BlendPath::RasterOrder, BlendPath::Compute})
+    if (name == toString(p)) return p;
+  return makeError(ErrorKind::InvalidArgument, "unknown cloud blend path '" + name + "' (auto, raster-order, compute)");
+}
+
+Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath path) {
   std::unique_ptr<CloudPass> p(new CloudPass(ctx));
+  if (path == BlendPath::RasterOrder && !ctx.rasterOrderColorAccess())
+    return makeError(ErrorKind::Unsupported, "the raster-order cloud blend path needs rasterizationOrderColorAttachmentAccess "
+                                             "(VK_EXT_rasterization_order_attachment_access), which this device lacks");
+  p->path_ = path == BlendPath::Auto ? (ctx.rasterOrderColorAccess() ? BlendPath::RasterOrder : BlendPath::Compute) : path;
   vk::GraphicsState state;
   // The triangles wind counter-clockwise seen from outside in world space; Vulkan's y-down
   // framebuffer mirrors that, so "back" faces are the near ones: culling them draws each box's
@@ -51,7 +88,9 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx) {
   CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->frameBuffer_, vk::Buffer::create(ctx, sizeof(lut::gpu::CloudFrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                                      vk::Buffer::Memory::HostVisible));
-  if (ctx.rasterOrderColorAccess()) {
+  if (p->path_ == BlendPath::Compute) {
+    CUMULUS_ASSIGN(p->blend_, vk::Program::compute(ctx, "clouds/blend.comp", kBlendBindings, 0));
+  } else {
     CUMULUS_ASSIGN(p->layerPass_, vk::FeedbackRenderPass::create(ctx, kLayerFormat, CLOUD_LAYER_ATTACHMENTS));
     vk::GraphicsState vs;
     vs.cullMode = VK_CULL_MODE_BACK_BIT;
@@ -71,9 +110,6 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   // Rounded up: the viewport maps the whole frame onto it either way.
   const vk::Extent3 size{(outputSize.width + uint32_t(downscale) - 1) / uint32_t(downscale),
                          (outputSize.height + uint32_t(downscale) - 1) / uint32_t(downscale), 1};
-  if (blending == Blending::Volume && !ctx_.rasterOrderColorAccess())
-    return makeError(ErrorKind::Unsupported,
-                     "volume-aware blending needs VK_EXT_rasterization_order_attachment_access on this device");
   blending_ = blending;
   const VkDeviceSize bytes = std::max<VkDeviceSize>(1, particles.size()) * sizeof(lut::gpu::CloudParticle);
   if (!particleBuffer_.get() || particleBuffer_.size() < bytes) {
@@ -97,7 +133,8 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     cloudDepth_ = vk::Image();
     CUMULUS_ASSIGN(cloudDepth_, vk::Image::create(ctx_, size, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
-  if (blending == Blending::Volume &&
+  if (blending == Blending::Volume && path_ == BlendPath::Compute) CUMULUS_TRY(uploadTiles(particles, frame, size));
+  if (blending == Blending::Volume && path_ == BlendPath::RasterOrder &&
       (!layerFramebuffer_ || layerImages_[0].extent().width != size.width || layerImages_[0].extent().height != size.height)) {
     layerFramebuffer_ = vk::UniqueFramebuffer();
     const vk::Image* views[CLOUD_LAYER_ATTACHMENTS];
@@ -110,6 +147,15 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     }
     CUMULUS_ASSIGN(layerFramebuffer_, layerPass_.framebuffer(ctx_, views));
   }
+  return {};
+}
+
+Status CloudPass::uploadTiles(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
+                              vk::Extent3 size) {
+  const glm::mat4 clipFromView(frame.clipFromView0, frame.clipFromView1, frame.clipFromView2, frame.clipFromView3);
+  const TileLists tiles = binParticles(particles, clipFromView, {int(size.width), int(size.height)}, CLOUD_TILE_SIZE);
+  CUMULUS_TRY(fillBuffer(ctx_, tileOffsets_, tiles.offsets.data(), tiles.offsets.size() * sizeof(uint32_t)));
+  CUMULUS_TRY(fillBuffer(ctx_, tileParticles_, tiles.particles.data(), tiles.particles.size() * sizeof(uint32_t)));
   return {};
 }
 
@@ -159,12 +205,25 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_)};
   CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
-  if (volume) {
+  const bool compute = volume && path_ == BlendPath::Compute;
+  std::vector<Bind> blendBinds = pb;
+  if (compute) {
+    blendBinds.push_back(Bind::buffer_(CLOUD_BINDING_TILE_OFFSETS, tileOffsets_));
+    blendBinds.push_back(Bind::buffer_(CLOUD_BINDING_TILE_PARTICLES, tileParticles_));
+    blendBinds.push_back(Bind::storageImage(CLOUD_BINDING_TILE_CLOUDS, cloudTarget_));
+    blendBinds.push_back(Bind::storageImage(CLOUD_BINDING_TILE_DEPTH, cloudDepth_));
+  }
+  if (volume && !compute) {
     pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_EXTENT, layerImages_[0]));
     pb.push_back(Bind::storageImage(CLOUD_BINDING_LAYER_RADIANCE, layerImages_[1]));
     pb.push_back(Bind::storageImage(CLOUD_BINDING_BEHIND, layerImages_[2]));
   }
-  CUMULUS_ASSIGN(VkDescriptorSet particleSet, arena_.set(ctx_, volume ? volumeParticles_ : particles_, pb));
+  VkDescriptorSet particleSet = VK_NULL_HANDLE;
+  if (compute) {
+    CUMULUS_ASSIGN(particleSet, arena_.set(ctx_, blend_, blendBinds));
+  } else {
+    CUMULUS_ASSIGN(particleSet, arena_.set(ctx_, volume ? volumeParticles_ : particles_, pb));
+  }
   const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKY, sky),
                      Bind::storageImage(CLOUD_COMPOSITE_CLOUDS, cloudTarget_),
                      Bind::storageImage(CLOUD_COMPOSITE_OUT, out),
@@ -181,7 +240,14 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
-  if (volume) {
+  if (compute) {
+    if (timer) timer->begin(cmd, "clouds.particles");
+    const vk::Extent3 low = cloudTarget_.extent();
+    vk::dispatch(cmd, blend_, particleSet, nullptr, 0, {low.width, low.height, 1}, {CLOUD_TILE_SIZE, CLOUD_TILE_SIZE, 1});
+    if (timer) timer->end(cmd);
+    vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+  } else if (volume) {
     const Bind rb[] = {Bind::storageImage(CLOUD_RESOLVE_EXTENT, layerImages_[0]),
                        Bind::storageImage(CLOUD_RESOLVE_RADIANCE, layerImages_[1]),
                        Bind::storageImage(CLOUD_RESOLVE_BEHIND, layerImages_[2]),

@@ -3,6 +3,7 @@
 // volume-aware blending (or plain back-to-front alpha blending, for comparison), composited
 // over the sky.
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "atmosphere/atmosphere.hpp"
@@ -18,9 +19,20 @@ enum class Blending {
   Alpha,   // plain premultiplied "over", back to front
 };
 
+// How volume-aware blending runs on the device.
+enum class BlendPath {
+  Auto,         // RasterOrder where the device has it, else Compute
+  RasterOrder,  // particles rasterized, each fragment merging into attachments read in
+                // rasterization order (VK_EXT_rasterization_order_attachment_access)
+  Compute,      // portable: one invocation per pixel walks its screen tile's ordered list
+};
+const char* toString(BlendPath path);
+Result<BlendPath> parseBlendPath(const std::string& name);  // "auto", "raster-order", "compute"
+
 class CloudPass {
  public:
-  static Result<std::unique_ptr<CloudPass>> create(vk::Context& ctx);
+  static Result<std::unique_ptr<CloudPass>> create(vk::Context& ctx, BlendPath path = BlendPath::Auto);
+  BlendPath path() const { return path_; }  // never Auto
 
   // Records the particles uploaded last (back to front) over `sky` into `out` (both
   // R32G32B32A32_SFLOAT, same size). The atmosphere's per-frame tables must be current.
@@ -40,6 +52,8 @@ class CloudPass {
   explicit CloudPass(vk::Context& ctx) : ctx_(ctx) {}
   Status recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
                                  vk::GpuTimer* timer);
+  Status uploadTiles(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
+                     vk::Extent3 size);
 
   vk::Context& ctx_;
   vk::Program particles_, composite_, light_;
@@ -53,6 +67,10 @@ class CloudPass {
   vk::Program volumeParticles_, resolve_;
   vk::Image layerImages_[CLOUD_LAYER_ATTACHMENTS];
   vk::UniqueFramebuffer layerFramebuffer_;
+  BlendPath path_ = BlendPath::Compute;
+  // Volume-aware blending in compute.
+  vk::Program blend_;
+  vk::Buffer tileOffsets_, tileParticles_;
 };
 
 }  // namespace cumulus::clouds

@@ -1,6 +1,7 @@
 #include "core/renderer.hpp"
 
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 
 #include "common/geometry.hpp"
@@ -16,6 +17,12 @@ Result<std::unique_ptr<Renderer>> Renderer::create(const RendererOptions& option
   CUMULUS_ASSIGN(r->atmosphere_, atmosphere::Atmosphere::create(*r->ctx_, options.lutSizes));
   CUMULUS_ASSIGN(r->timer_, vk::GpuTimer::create(*r->ctx_, 16));
   if (options.useCache) r->cache_.emplace(BlobCache::resolveDir(options.cacheDir));
+  r->cloudBlendPath_ = options.cloudBlendPath;
+  if (const char* e = std::getenv("CUMULUS_CLOUD_PATH"); e && *e && r->cloudBlendPath_ == clouds::BlendPath::Auto) {
+    auto p = clouds::parseBlendPath(e);
+    if (!p) return p.error().withContext("CUMULUS_CLOUD_PATH");
+    r->cloudBlendPath_ = *p;
+  }
   return r;
 }
 
@@ -113,7 +120,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
       cloudTexturesKey_ = cloudLutKey_;
     }
     if (!cloudPass_) {
-      CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_));
+      CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_, cloudBlendPath_));
     }
     auto particles = clouds::buildParticles(cs, request.camera.position_m);
     const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);

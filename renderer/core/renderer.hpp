@@ -23,6 +23,9 @@ struct RendererOptions {
   std::string cacheDir;  // empty: BlobCache::resolveDir()
   bool useCache = true;  // false: compute tables in memory only
   atmosphere::LutSizes lutSizes;
+  // How volume-aware blending runs; Auto also reads $CUMULUS_CLOUD_PATH (auto, raster-order,
+  // compute), so any tool can force the portable path on a device that has the fast one.
+  clouds::BlendPath cloudBlendPath = clouds::BlendPath::Auto;
 };
 
 struct RenderOutput {
@@ -48,6 +51,8 @@ class Renderer {
   Result<const lut::CloudLutTables*> cloudLuts(const lut::CloudLutSettings& settings, lut::CloudLutReport* report);
 
   vk::Context& context() { return *ctx_; }
+  // The blend path the cloud pass uses (after the first cloud render; Auto before).
+  clouds::BlendPath cloudBlendPath() const { return cloudPass_ ? cloudPass_->path() : clouds::BlendPath::Auto; }
   atmosphere::Atmosphere& atmosphere() { return *atmosphere_; }
   const BlobCache* cache() const { return cache_ ? &*cache_ : nullptr; }
 
@@ -67,6 +72,7 @@ class Renderer {
   std::optional<lut::CloudLutTextures> cloudTextures_;
   std::optional<uint64_t> cloudTexturesKey_;  // the tables the textures were made from
   std::unique_ptr<clouds::CloudPass> cloudPass_;
+  clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;
   vk::Image final_;
   size_t particleCount_ = 0;
 

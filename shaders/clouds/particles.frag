@@ -14,7 +14,8 @@ layout(location = 0) out vec4 outColor;
 
 void main() {
   ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter);
-  ParticleFragment f = shadeParticle(particles[inParticle], normalize(inViewPos), light);
+  Vec3 dir = normalize(inViewPos);
+  ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;
   outColor = vec4(f.color, 1.0 - exp(-f.tau));
 }

@@ -21,7 +21,8 @@ layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittanc
 
 void main() {
   ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter);
-  ParticleFragment f = shadeParticle(particles[inParticle], normalize(inViewPos), light);
+  Vec3 dir = normalize(inViewPos);
+  ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;
   vec4 extent = subpassLoad(inLayerExtent);
   VolumeBlendState s;

@@ -11,6 +11,13 @@ struct ParticleLight {
   Vec3 aerialInscatter;
 };
 
+// Distance from the camera along dir to the ground (seen from above the layer, near the
+// horizon), or "infinity" when the ray misses it.
+Real groundAlong(Vec3 dir) {
+  Real d = distanceToGround(atmosphere, frame.cameraPosition_m.xyz, dir);
+  return d >= 0.0 ? d : 3.0e38;
+}
+
 struct ParticleFragment {
   bool hit;
   Real front_m, back_m;  // the chord along the view ray, metres from the camera
@@ -18,8 +25,9 @@ struct ParticleFragment {
   Vec3 color;            // premultiplied radiance reaching the camera (after the air in front)
 };
 
-// `dir`: unit view direction in the camera-relative frame (camera at the origin).
-ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, ParticleLight light) {
+// `dir`: unit view direction in the camera-relative frame (camera at the origin); `ground`: the
+// distance along it to the ground (groundAlong(dir)), which hides what lies beyond.
+ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleLight light) {
   ParticleFragment f;
   f.hit = false;
   // Into the particle's unit-sphere frame: rows are the axes divided by the radii.
@@ -45,9 +53,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, ParticleLight light) {
   } else if (q.y < cut) {
     return f;
   }
-  // The ground hides what lies beyond it (seen from above the layer, near the horizon).
-  Real ground = distanceToGround(atmosphere, frame.cameraPosition_m.xyz, dir);
-  if (ground >= 0.0) t1 = min(t1, ground);
+  t1 = min(t1, ground);
   if (t1 <= t0) return f;
   Real sigma = p.centre_m.w;
   if (cloudFrame.lut.z > 0.5) {

@@ -17,6 +17,13 @@
 #define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance
 #define CLOUD_BINDING_BEHIND 16              // committed: radiance, transmittance
 #define CLOUD_LAYER_ATTACHMENTS 3
+// Volume-aware blending in compute (devices without rasterization-order attachment access):
+// per screen tile, the particles overlapping it in back-to-front order; one invocation per pixel.
+#define CLOUD_TILE_SIZE 8                    // pixels per side of a tile (= the workgroup)
+#define CLOUD_BINDING_TILE_OFFSETS 18        // storage buffer: uint per tile + 1, into TILE_PARTICLES
+#define CLOUD_BINDING_TILE_PARTICLES 19      // storage buffer: uint particle indices
+#define CLOUD_BINDING_TILE_CLOUDS 20         // RGBA16F out: premultiplied (radiance, opacity)
+#define CLOUD_BINDING_TILE_DEPTH 21          // R32F out: the nearest layer's front
 // Resolve and composite (compute): storage images.
 #define CLOUD_RESOLVE_EXTENT 0
 #define CLOUD_RESOLVE_RADIANCE 1
