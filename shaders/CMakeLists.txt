@@ -20,6 +20,7 @@ set(CUMULUS_SHADER_SOURCES
   clouds/resolve.comp
   clouds/light.comp
   clouds/blend.comp
+  clouds/cull.comp
   clouds/composite.comp
 )
 

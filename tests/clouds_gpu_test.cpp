@@ -15,8 +15,14 @@
 #include "emission_march.hpp"
 #include "gpu_fixture.hpp"
 #include "lut_fixture.hpp"
+#include "lut/noise.hpp"
+#include "shared/prelude.h"
 
 namespace cumulus::clouds {
+namespace cullref {
+CUMULUS_SHADER_TYPES(float)
+#include "lib/cull.glsl"
+}  // namespace cullref
 namespace {
 
 using test::gpu;
@@ -207,6 +213,30 @@ TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
     std::printf("%s: worst radiance error %.2e volume-aware, %.2e alpha (%d pixels see both)\n", toString(pass->path()), worst,
                 worstAlpha, both);
   }
+}
+
+TEST_F(CloudsGpu, OrderedCompactionKeepsThoseInViewInOrder) {
+  // Particles all around the camera: the device's compaction must list exactly those the shared
+  // frustum test keeps (lib/cull.glsl, here compiled in float like the GPU), in their order.
+  lut::Pcg32 rng(9);
+  std::vector<Ellipsoid> es;
+  for (int i = 0; i < 700; ++i) {  // more than two cull chunks
+    const glm::dvec3 c(rng.uniform() * 200.0 - 100.0, rng.uniform() * 60.0 - 30.0, rng.uniform() * 200.0 - 100.0);
+    es.push_back({c, glm::dmat3(1.0), glm::dvec3(1.0 + 3.0 * rng.uniform()), 1.0, 1.0});
+  }
+  render(es, Blending::Volume);
+  auto got = pass_->visibleParticles();
+  ASSERT_TRUE(got.ok()) << got.error().message;
+  const glm::mat4 m = Renderer::clipFromView(request_);
+  std::vector<uint32_t> expected;
+  for (uint32_t i = 0; i < es.size(); ++i) {
+    const auto p = toGpu(es[i]);
+    if (cullref::sphereInFrustum(m[0], m[1], m[2], m[3], glm::vec3(p.centre_m), std::max({p.axisX.w, p.axisY.w, p.axisZ.w})))
+      expected.push_back(i);
+  }
+  EXPECT_EQ(*got, expected);
+  EXPECT_GT(expected.size(), 20u);
+  EXPECT_LT(expected.size(), es.size() / 2) << "most of them are out of view";
 }
 
 TEST_F(CloudsGpu, ReducedResolutionKeepsTheGroundInFrontOfClouds) {

@@ -16,7 +16,8 @@ constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
       {CLOUD_BINDING_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                         \
       {CLOUD_BINDING_SKY_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {CLOUD_BINDING_TRANSMITTANCE, kStorageImage}, \
       {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
-      {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
+      {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, \
+      {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
 constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
 constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
@@ -27,6 +28,7 @@ constexpr vk::BindingDecl kBlendBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                               {CLOUD_BINDING_TILE_PARTICLES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                               {CLOUD_BINDING_TILE_CLOUDS, kStorageImage},
                                               {CLOUD_BINDING_TILE_DEPTH, kStorageImage}};
+constexpr vk::BindingDecl kCullBindings[] = {CLOUD_PARTICLE_BINDINGS, {CLOUD_BINDING_DRAW, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
 #undef CLOUD_PARTICLE_BINDINGS
 constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorageImage},
                                                   {CLOUD_COMPOSITE_CLOUDS, kStorageImage},
@@ -86,6 +88,10 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
                                                       kParticleBindings, 0, kCloudFormat, state));
   CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
+  CUMULUS_ASSIGN(p->cull_, vk::Program::compute(ctx, "clouds/cull.comp", kCullBindings, sizeof(uint32_t)));
+  CUMULUS_ASSIGN(p->drawBuffer_, vk::Buffer::create(ctx, sizeof(VkDrawIndirectCommand),
+                                                    VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT,
+                                                    vk::Buffer::Memory::DeviceLocal));
   CUMULUS_ASSIGN(p->frameBuffer_, vk::Buffer::create(ctx, sizeof(lut::gpu::CloudFrameParams), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
                                                      vk::Buffer::Memory::HostVisible));
   if (p->path_ == BlendPath::Compute) {
@@ -117,11 +123,15 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(particleBuffer_, vk::Buffer::create(ctx_, bytes * 2, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                        vk::Buffer::Memory::HostVisible));
   }
-  if (!lightBuffer_.get() || lightBuffer_.size() < particleBuffer_.size() / sizeof(lut::gpu::CloudParticle) * sizeof(lut::gpu::CloudParticleLight)) {
+  // Per-particle buffers written on the device, as large as the particle buffer's capacity.
+  const VkDeviceSize capacity = particleBuffer_.size() / sizeof(lut::gpu::CloudParticle);
+  if (!lightBuffer_.get() || lightBuffer_.size() < capacity * sizeof(lut::gpu::CloudParticleLight)) {
     lightBuffer_ = vk::Buffer();
-    CUMULUS_ASSIGN(lightBuffer_, vk::Buffer::create(ctx_, particleBuffer_.size() / sizeof(lut::gpu::CloudParticle) *
-                                                              sizeof(lut::gpu::CloudParticleLight),
+    CUMULUS_ASSIGN(lightBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(lut::gpu::CloudParticleLight),
                                                     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
+    visibleBuffer_ = vk::Buffer();
+    CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                                      vk::Buffer::Memory::DeviceLocal));
   }
   if (!particles.empty()) std::memcpy(particleBuffer_.mapped(), particles.data(), particles.size() * sizeof(particles[0]));
   std::memcpy(frameBuffer_.mapped(), &frame, sizeof frame);
@@ -150,6 +160,18 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   return {};
 }
 
+Result<std::vector<uint32_t>> CloudPass::visibleParticles() const {
+  CUMULUS_ASSIGN(auto draw, drawBuffer_.readback(ctx_));
+  CUMULUS_ASSIGN(auto list, visibleBuffer_.readback(ctx_));
+  VkDrawIndirectCommand cmd;
+  std::memcpy(&cmd, draw.data(), sizeof cmd);
+  if (size_t(cmd.instanceCount) * sizeof(uint32_t) > list.size())
+    return makeError(ErrorKind::Internal, "the particle draw counts more particles than there are");
+  std::vector<uint32_t> out(cmd.instanceCount);
+  std::memcpy(out.data(), list.data(), out.size() * sizeof(uint32_t));
+  return out;
+}
+
 Status CloudPass::uploadTiles(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                               vk::Extent3 size) {
   const glm::mat4 clipFromView(frame.clipFromView0, frame.clipFromView1, frame.clipFromView2, frame.clipFromView3);
@@ -175,7 +197,7 @@ Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet p
   if (count_ > 0) {
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.pipeline());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.layout(), 0, 1, &particleSet, 0, nullptr);
-    vkCmdDraw(cmd, 36, count_, 0, 0);  // instance order is the back-to-front order
+    vkCmdDrawIndirect(cmd, drawBuffer_.get(), 0, 1, sizeof(VkDrawIndirectCommand));  // the particles in view, in order
   }
   vkCmdEndRenderPass(cmd);
   if (timer) timer->end(cmd);
@@ -192,7 +214,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   using vk::Bind;
   const bool volume = blending_ == Blending::Volume;
   // A fresh arena per frame: the particle buffer may have been replaced.
-  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 4));
+  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 5));
   std::vector<Bind> pb = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
                           Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLES, particleBuffer_),
@@ -203,8 +225,12 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::storageImage(CLOUD_BINDING_IRRADIANCE, atm.irradiance()),
                           Bind::storageImage(CLOUD_BINDING_AERIAL_INSCATTER, atm.aerialInscatter()),
                           Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
-                          Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_)};
+                          Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_),
+                          Bind::buffer_(CLOUD_BINDING_VISIBLE, visibleBuffer_)};
   CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
+  std::vector<Bind> cullBinds = pb;
+  cullBinds.push_back(Bind::buffer_(CLOUD_BINDING_DRAW, drawBuffer_));
+  CUMULUS_ASSIGN(VkDescriptorSet cullSet, arena_.set(ctx_, cull_, cullBinds));
   const bool compute = volume && path_ == BlendPath::Compute;
   std::vector<Bind> blendBinds = pb;
   if (compute) {
@@ -233,13 +259,17 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
 
   const vk::Extent3 e = out.extent();
-  if (timer) timer->begin(cmd, "clouds.light");
+  if (timer) timer->begin(cmd, "clouds.light+cull");
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
               VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
   vk::dispatch(cmd, light_, lightSet, &count_, sizeof count_, {std::max(count_, 1u), 1, 1}, {64, 1, 1});
+  // The raster paths draw only the particles in view; the compute path's tile lists already
+  // leave out the rest.
+  if (!compute) vk::dispatch(cmd, cull_, cullSet, &count_, sizeof count_, {1, 1, 1}, {1, 1, 1});
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+              VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_2_DRAW_INDIRECT_BIT,
+              VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_INDIRECT_COMMAND_READ_BIT);
   if (compute) {
     if (timer) timer->begin(cmd, "clouds.particles");
     const vk::Extent3 low = cloudTarget_.extent();
@@ -267,7 +297,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     if (count_ > 0) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.pipeline());
       vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.layout(), 0, 1, &particleSet, 0, nullptr);
-      vkCmdDraw(cmd, 36, count_, 0, 0);  // instance order is the back-to-front order
+      vkCmdDrawIndirect(cmd, drawBuffer_.get(), 0, 1, sizeof(VkDrawIndirectCommand));  // the particles in view, in order
     }
     vkCmdEndRendering(cmd);
     if (timer) timer->end(cmd);

@@ -34,6 +34,10 @@ class CloudPass {
   static Result<std::unique_ptr<CloudPass>> create(vk::Context& ctx, BlendPath path = BlendPath::Auto);
   BlendPath path() const { return path_; }  // never Auto
 
+  // After a raster-path record(): the indices of the particles the device found in view, in
+  // draw order (reads the compaction back; for tests).
+  Result<std::vector<uint32_t>> visibleParticles() const;
+
   // Records the particles uploaded last (back to front) over `sky` into `out` (both
   // R32G32B32A32_SFLOAT, same size). The atmosphere's per-frame tables must be current.
   Status record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts, const atmosphere::Atmosphere& atm,
@@ -56,8 +60,8 @@ class CloudPass {
                      vk::Extent3 size);
 
   vk::Context& ctx_;
-  vk::Program particles_, composite_, light_;
-  vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_;
+  vk::Program particles_, composite_, light_, cull_;
+  vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;

@@ -1,9 +1,11 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Each particle is drawn as its oriented bounding box (36 vertices from gl_VertexIndex, no
-// vertex buffers); its light (clouds/light.comp) is passed on flat.
+// vertex buffers); its light (clouds/light.comp) is passed on flat. Instance i draws the i-th
+// particle in view (clouds/cull.comp), so the instance order is still back to front.
 #include "clouds/common.glsl"
 layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) readonly buffer Lights { CloudParticleLight lights[]; };
+layout(std430, binding = CLOUD_BINDING_VISIBLE) readonly buffer Visible { uint visible[]; };
 layout(location = 0) out vec3 outViewPos;          // camera-relative position on the box
 layout(location = 1) flat out uint outParticle;
 layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x transmittance at the particle; a: occlusion
@@ -14,15 +16,16 @@ layout(location = 5) flat out vec3 outAerialInscatter;
 const int kCubeIndex[36] = int[36](0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
                                    2, 4, 6, 1, 3, 5, 3, 7, 5);
 void main() {
-  CloudParticle p = particles[gl_InstanceIndex];
+  uint index = visible[gl_InstanceIndex];
+  CloudParticle p = particles[index];
   int corner = kCubeIndex[gl_VertexIndex];
   Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
   Vec3 pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
   outViewPos = pos;
-  outParticle = uint(gl_InstanceIndex);
+  outParticle = index;
   mat4 clipFromView = mat4(cloudFrame.clipFromView0, cloudFrame.clipFromView1, cloudFrame.clipFromView2, cloudFrame.clipFromView3);
   gl_Position = clipFromView * vec4(pos, 1.0);
-  CloudParticleLight light = lights[gl_InstanceIndex];
+  CloudParticleLight light = lights[index];
   outSunLight = light.sun;
   outAmbient = light.ambient.rgb;
   outAerialTransmittance = light.aerialTransmittance.rgb;

@@ -12,6 +12,9 @@
 #define CLOUD_BINDING_AERIAL_INSCATTER 12
 #define CLOUD_BINDING_AERIAL_TRANSMITTANCE 13
 #define CLOUD_BINDING_PARTICLE_LIGHT 17      // storage buffer of CloudParticleLight (written by light.comp)
+#define CLOUD_BINDING_VISIBLE 22             // storage buffer: uint indices of the particles in view, in order (cull.comp)
+#define CLOUD_BINDING_DRAW 23                // storage + indirect buffer: VkDrawIndirectCommand of the particle draw
+#define CLOUD_CULL_GROUP 256                 // cull.comp's one workgroup
 // Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
 #define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau
 #define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance
