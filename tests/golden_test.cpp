@@ -306,6 +306,78 @@ TEST(GoldenClouds, PortableComputePathMatchesTheRasterOrderGolden) {
   checkGolden("clouds_midday", out->image);
 }
 
+// Temporal stability: how much of the image changes between two renders, away from cloud edges
+// (where any motion moves a sharp transition across pixels). Relative luminance change per pixel;
+// a pixel counts as an edge when, in either image, its 3x3 neighbourhood spans more than
+// kEdgeContrast of its own luminance.
+struct Stability {
+  double p99 = 0.0, max = 0.0;
+  int compared = 0;
+};
+constexpr double kEdgeContrast = 0.1;
+Stability stability(const image::FloatImage& a, const image::FloatImage& b) {
+  auto edge = [](const image::FloatImage& img, int x, int y) {
+    double lo = 1e30, hi = 0.0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const double l = luminance(at(img, std::clamp(x + dx, 0, img.width - 1), std::clamp(y + dy, 0, img.height - 1)));
+        lo = std::min(lo, l), hi = std::max(hi, l);
+      }
+    return hi - lo > kEdgeContrast * luminance(at(img, x, y));
+  };
+  std::vector<double> change;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      if (edge(a, x, y) || edge(b, x, y)) continue;
+      const double la = luminance(at(a, x, y)), lb = luminance(at(b, x, y));
+      change.push_back(std::abs(la - lb) / std::max(la, 1e-6));
+    }
+  Stability s;
+  s.compared = int(change.size());
+  if (change.empty()) return s;
+  std::sort(change.begin(), change.end());
+  s.p99 = change[size_t(0.99 * (change.size() - 1))];
+  s.max = change.back();
+  return s;
+}
+// Bounds for a 1 m camera move or 0.2 s of 5 m/s wind (1 m of drift) on clouds_midday at
+// 320x180. Measured: p99 0.0021 / max 0.0105 for the move, 0.0007 / 0.004 for the time step,
+// and at most 0.0021 / 0.047 for 1 m steps across the ring snaps; a hard cut instead of the
+// ring cross-fade gives max 0.24-0.63 there (p99 up to 0.0084).
+constexpr double kStableP99 = 0.005, kStableMax = 0.1;
+
+TEST(GoldenClouds, TemporalStability) {
+  RenderRequest base = loadScene("clouds_midday");
+  base.output.width = 320;
+  base.output.height = 180;
+  const image::FloatImage ref = render(base);
+  auto check = [&](const RenderRequest& moved, const std::string& what) {
+    const Stability s = stability(ref, render(moved));
+    std::printf("%-44s relative change p99 %.4f, max %.4f over %d pixels\n", what.c_str(), s.p99, s.max, s.compared);
+    EXPECT_GT(s.compared, base.output.width * base.output.height / 2) << what;
+    EXPECT_LT(s.p99, kStableP99) << what;
+    EXPECT_LT(s.max, kStableMax) << what;
+  };
+  RenderRequest r = base;
+  r.camera.position_m.x += 1.0;
+  check(r, "camera 1 m east");
+  r = base;
+  r.clouds.time_s += 0.2;
+  check(r, "time + 0.2 s");
+  // 1 m steps across the points where the rings' grids snap (ring k every 2^(k+1) x 300 m,
+  // offset by half a step): the hand-over cross-fades, so these steps are no worse.
+  for (double snap : {300.0, 600.0, 1200.0}) {
+    RenderRequest a = base, b = base;
+    a.camera.position_m.x = snap - 0.5;
+    b.camera.position_m.x = snap + 0.5;
+    const Stability s = stability(render(a), render(b));
+    std::printf("%-44s relative change p99 %.4f, max %.4f over %d pixels\n",
+                ("1 m across the snap at x = " + std::to_string(int(snap)) + " m").c_str(), s.p99, s.max, s.compared);
+    EXPECT_LT(s.p99, kStableP99) << snap;
+    EXPECT_LT(s.max, kStableMax) << snap;
+  }
+}
+
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
        {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
