@@ -13,6 +13,7 @@
 #include "atmosphere/reference.hpp"
 #include "common/files.hpp"
 #include "common/log.hpp"
+#include "core/output.hpp"
 #include "core/renderer.hpp"
 #include "core/version.hpp"
 #include "image/exr.hpp"
@@ -322,22 +323,14 @@ int cmdRender(const Options& o) {
   if (!out) return fail(out.error());
   if (timings) printTiming(timing, *request, repeat, (*renderer)->context().chosenDevice().name);
 
-  const image::Attributes attrs = outputAttributes(*request);
+  // encodeOutput is what the HTTP service sends, so a file and a response are the same bytes.
   const auto& fmt = request->output.format;
-  if (fmt == "exr" || fmt == "both") {
-    const std::string path = base + ".exr";
-    auto type = request->output.exr_pixel == "half" ? image::ExrPixelType::Half : image::ExrPixelType::Float;
-    if (auto s = image::writeExr(path, out->image, type, attrs); !s) return fail(s.error());
-    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
-  }
-  if (fmt == "png" || fmt == "both") {
-    const std::string path = base + ".png";
-    image::ToneMapSettings tm;
-    tm.exposure_ev = request->output.exposure_ev;
-    tm.bits = request->output.png_bits;
-    tm.dither = request->output.dither;
-    tm.curve = request->output.tone_curve == "linear" ? image::ToneCurve::Linear : image::ToneCurve::Filmic;
-    if (auto s = image::writePng(path, out->image, tm, attrs); !s) return fail(s.error());
+  for (OutputFormat format : {OutputFormat::Exr, OutputFormat::Png}) {
+    if (fmt != "both" && fmt != toString(format)) continue;
+    const std::string path = base + "." + toString(format);
+    auto bytes = encodeOutput(*request, out->image, format);
+    if (!bytes) return fail(bytes.error());
+    if (auto s = writeFileAtomic(path, *bytes); !s) return fail(s.error());
     std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
   }
   return kExitOk;
