@@ -45,3 +45,14 @@ cumulus_add_test(cumulus_clouds_gpu_test SOURCES clouds_gpu_test.cpp gpu_fixture
 # A measurement, not a test: production vs finer scattering discretisation (minutes).
 add_executable(cumulus_lut_convergence tools/lut_convergence.cpp)
 target_link_libraries(cumulus_lut_convergence PRIVATE cumulus_lut cumulus_warnings)
+
+# The HTTP service: a real server on an ephemeral loopback port, real clients; the SIGTERM test
+# runs the cumulus-server binary, the match test the CLI. Cloud renders use the shared LUT cache.
+cumulus_add_test(cumulus_server_test SOURCES server_test.cpp gpu_fixture.cpp LIBS cumulus_service LABELS server
+  FIXTURE test_lut_cache)
+target_compile_definitions(cumulus_server_test PRIVATE CUMULUS_CLI_PATH="$<TARGET_FILE:cumulus>"
+  CUMULUS_SERVER_PATH="$<TARGET_FILE:cumulus-server>")
+add_dependencies(cumulus_server_test cumulus cumulus-server)
+# A measurement, not a test: latency and throughput of a running server under N clients.
+add_executable(cumulus_serve_bench tools/serve_bench.cpp)
+target_link_libraries(cumulus_serve_bench PRIVATE cumulus_common PkgConfig::HTTPLIB cumulus_warnings)

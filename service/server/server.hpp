@@ -1,0 +1,58 @@
+#pragma once
+// The HTTP render service: routes, validation, content negotiation, ETags, error bodies,
+// metrics and the request log, on cpp-httplib. HTTP threads parse, validate and queue; the
+// RenderWorker renders. Every answer that is not an image is JSON (or Prometheus text).
+#include <memory>
+#include <string>
+
+#include "common/result.hpp"
+#include "service/server/config.hpp"
+#include "service/server/metrics.hpp"
+#include "service/server/worker.hpp"
+
+namespace httplib {
+class Server;
+}
+
+namespace cumulus::service {
+
+class Service {
+ public:
+  struct Hooks {
+    std::function<Status(const RenderRequest&)> beforeRender;  // see WorkerOptions::beforeRender
+  };
+
+  // Starts the render worker (it becomes ready once its tables are loaded) and sets up the routes.
+  static std::unique_ptr<Service> create(const ServerConfig& config, const RendererOptions& renderer, Hooks hooks = {});
+  ~Service();
+
+  // Binds config.address:config.port (port 0: any free port) and returns the port.
+  Result<int> bind();
+  // Serves until shutdown(), then lets the requests in flight and the queued renders finish.
+  void run();
+  // Stops accepting connections; run() returns once what was accepted is answered. Any thread.
+  void shutdown();
+
+  RenderWorker& worker() { return *worker_; }
+  Metrics& metrics() { return metrics_; }
+
+ private:
+  Service() = default;
+  void setUpRoutes();
+
+  ServerConfig config_;
+  Metrics metrics_;
+  std::unique_ptr<RenderWorker> worker_;
+  std::unique_ptr<httplib::Server> http_;
+};
+
+// Which image a request gets: output.format when it is "png" or "exr", otherwise the first of
+// image/png, image/x-exr the Accept header admits (image/*, */* or no header: PNG). nullopt: the
+// request's format is not acceptable (406).
+std::optional<OutputFormat> negotiateFormat(const std::string& outputFormat, const std::string& accept);
+
+// ETag of a request whose output.format is already the chosen one: a hash of the canonical
+// request and the renderer version, quoted.
+std::string requestEtag(const RenderRequest& request);
+
+}  // namespace cumulus::service
