@@ -306,5 +306,25 @@ TEST(TileLists, EveryCoveredPixelIsInItsTileInOrderAndTheRectanglesAreTight) {
 }
 
 
+TEST(CoverageGrid, WorldAlignedSoMovingTheCameraMovesNoTexel) {
+  CloudSettings s = settings(0.5);
+  const CoverageGrid a = coverageGrid(s, {100.0, 2.0, -40.0}, 32, 1000.0);
+  const CoverageGrid b = coverageGrid(s, {1130.0, 2.0, 2950.0}, 32, 1000.0);  // one texel east, three south
+  EXPECT_EQ(b.origin_m - a.origin_m, glm::dvec2(1000.0, 3000.0));
+  // Away from the edges (where the prefilter clamps), the same world texel has the same value.
+  for (int y = 6; y < 30; ++y)
+    for (int x = 4; x < 30; ++x)
+      EXPECT_EQ(a.values[size_t(y) * 32 + size_t(x)], b.values[size_t(y - 3) * 32 + size_t(x - 1)]) << x << ", " << y;
+  // The prefilter keeps the mean coverage (it is a weighted average) and smooths it.
+  double mean = 0.0, raw = 0.0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      mean += a.values[size_t(y) * 32 + size_t(x)];
+      raw += coverageAt(s, a.origin_m + (glm::dvec2(x, y) + 0.5) * 1000.0);
+    }
+  EXPECT_NEAR(mean / 1024.0, raw / 1024.0, 0.03);
+  EXPECT_GT(flatLayerOpticalThickness(s), 1.0);
+}
+
 }  // namespace
 }  // namespace cumulus::clouds

@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include <glm/gtc/packing.hpp>
+
 #include "clouds/tiles.hpp"
 
 namespace cumulus::clouds {
@@ -35,7 +37,11 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorage
                                                   {CLOUD_COMPOSITE_OUT, kStorageImage},
                                                   {CLOUD_COMPOSITE_DEPTH, kStorageImage},
                                                   {CLOUD_COMPOSITE_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                                                  {CLOUD_COMPOSITE_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}};
+                                                  {CLOUD_COMPOSITE_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                                  {CLOUD_COMPOSITE_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                                  {CLOUD_COMPOSITE_COVERAGE, kSampled},
+                                                  {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
+                                                  {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage}};
 constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageImage},
                                                 {CLOUD_RESOLVE_RADIANCE, kStorageImage},
                                                 {CLOUD_RESOLVE_BEHIND, kStorageImage},
@@ -89,6 +95,9 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
   CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->cull_, vk::Program::compute(ctx, "clouds/cull.comp", kCullBindings, sizeof(uint32_t)));
+  CUMULUS_ASSIGN(p->coverageSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                              VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+                                                              VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
   CUMULUS_ASSIGN(p->drawBuffer_, vk::Buffer::create(ctx, sizeof(VkDrawIndirectCommand),
                                                     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT,
                                                     vk::Buffer::Memory::DeviceLocal));
@@ -110,7 +119,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
 }
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                         vk::Extent3 outputSize, int downscale, Blending blending) {
+                         vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage) {
   if (downscale != 1 && downscale != 2 && downscale != 4)
     return makeError(ErrorKind::InvalidArgument, "cloud downscale must be 1, 2 or 4, got " + std::to_string(downscale));
   // Rounded up: the viewport maps the whole frame onto it either way.
@@ -135,6 +144,16 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   }
   if (!particles.empty()) std::memcpy(particleBuffer_.mapped(), particles.data(), particles.size() * sizeof(particles[0]));
   std::memcpy(frameBuffer_.mapped(), &frame, sizeof frame);
+  // The distant flat layer's coverage (a texel of nothing when it is off: the binding stays valid).
+  const uint32_t n = flatCoverage ? uint32_t(flatCoverage->size) : 1u;
+  if (!coverage_.get() || coverage_.extent().width != n) {
+    coverage_ = vk::Image();
+    CUMULUS_ASSIGN(coverage_, vk::Image::create(ctx_, {n, n, 1}, VK_FORMAT_R16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT));
+  }
+  std::vector<uint16_t> halves(size_t(n) * n, 0);
+  if (flatCoverage)
+    for (size_t i = 0; i < halves.size(); ++i) halves[i] = glm::packHalf1x16(flatCoverage->values[i]);
+  CUMULUS_TRY(coverage_.upload(ctx_, halves.data(), halves.size() * sizeof(uint16_t)));
   count_ = uint32_t(particles.size());
   if (!cloudTarget_.get() || cloudTarget_.extent().width != size.width || cloudTarget_.extent().height != size.height) {
     cloudTarget_ = vk::Image();
@@ -255,7 +274,11 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::storageImage(CLOUD_COMPOSITE_OUT, out),
                      Bind::storageImage(CLOUD_COMPOSITE_DEPTH, cloudDepth_),
                      Bind::buffer_(CLOUD_COMPOSITE_ATMOSPHERE, atm.paramsBuffer()),
-                     Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer())};
+                     Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer()),
+                     Bind::buffer_(CLOUD_COMPOSITE_CLOUD_FRAME, frameBuffer_),
+                     Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, coverageSampler_.get()),
+                     Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
+                     Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance())};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
 
   const vk::Extent3 e = out.extent();

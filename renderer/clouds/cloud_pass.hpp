@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "atmosphere/atmosphere.hpp"
+#include "clouds/field.hpp"
 #include "lut/cloud_lut_gpu.hpp"
 #include "shared/cloud_bindings.h"
 #include "vk/pipeline.hpp"
@@ -45,8 +46,10 @@ class CloudPass {
 
   // Uploads per-frame data; call before recording render().
   // The particles are drawn at 1/downscale (1, 2 or 4) of outputSize and upsampled.
+  // flatCoverage: the distant flat layer's coverage (frame.flatLayer and coverageMap describe
+  // it), or null when it is off.
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                vk::Extent3 outputSize, int downscale, Blending blending);
+                vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage = nullptr);
 
   // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
   // record() (RGBA16F).
@@ -63,6 +66,8 @@ class CloudPass {
   vk::Program particles_, composite_, light_, cull_;
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
+  vk::Image coverage_;
+  vk::UniqueSampler coverageSampler_;
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;
   Blending blending_ = Blending::Volume;

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "common/base64.hpp"
+#include "common/parallel.hpp"
 #include "image/png.hpp"
 #include "lut/noise.hpp"
 
@@ -95,6 +96,41 @@ double WeatherMap::sample(glm::dvec2 xz) const {
   const long x0 = long(fu), y0 = long(fv);
   const double a = u - fu, b = v - fv;
   return (at(x0, y0) * (1 - a) + at(x0 + 1, y0) * a) * (1 - b) + (at(x0, y0 + 1) * (1 - a) + at(x0 + 1, y0 + 1) * a) * b;
+}
+
+CoverageGrid coverageGrid(const CloudSettings& s, glm::dvec3 cam, int size, double texel_m) {
+  CoverageGrid g;
+  g.size = size;
+  g.texel_m = texel_m;
+  g.origin_m = (glm::floor(glm::dvec2(cam.x, cam.z) / texel_m) - double(size / 2)) * texel_m;
+  g.values.assign(size_t(size) * size_t(size), 0.0f);
+  parallelFor(size, [&](int row) {
+    for (int col = 0; col < size; ++col)
+      g.values[size_t(row) * size_t(size) + size_t(col)] =
+          float(coverageAt(s, g.origin_m + (glm::dvec2(col, row) + 0.5) * texel_m));
+  });
+  // Prefiltered (two 3x3 binomial passes): far away a pixel's footprint on the layer spans
+  // several texels along the view, and point samples of the thresholded field alias into
+  // streaks at grazing angles.
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<float> blurred(g.values.size());
+    auto at = [&](int x, int y) {
+      return g.values[size_t(std::clamp(y, 0, size - 1)) * size_t(size) + size_t(std::clamp(x, 0, size - 1))];
+    };
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x) {
+        float sum = 0.0f;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) sum += at(x + dx, y + dy) * float((2 - std::abs(dx)) * (2 - std::abs(dy)));
+        blurred[size_t(y) * size_t(size) + size_t(x)] = sum / 16.0f;
+      }
+    g.values.swap(blurred);
+  }
+  return g;
+}
+
+double flatLayerOpticalThickness(const CloudSettings& s) {
+  return kSigmaBase_per_m * s.density * kMeanChordDensity * s.thickness_m;
 }
 
 double ringWeight(const Quality& q, int ring, double d, double distance) {

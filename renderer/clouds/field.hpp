@@ -54,6 +54,22 @@ struct CloudSettings {
 // advected by the wind, thresholded so that a fraction ~coverage of the plane is covered.
 double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
 
+// The coverage around the camera on a world-aligned grid (texel centres at integer multiples
+// of texel_m plus half, so moving the camera never moves a texel's value), for the distant flat
+// layer: `size` x `size` texels, row-major, x east then z south.
+struct CoverageGrid {
+  int size = 0;
+  double texel_m = 0.0;
+  glm::dvec2 origin_m{0.0};  // world (x, z) of texel (0, 0)'s outer corner
+  std::vector<float> values;
+};
+CoverageGrid coverageGrid(const CloudSettings& s, glm::dvec3 cameraPosition_m, int size, double texel_m);
+// The flat layer's vertical optical thickness of one cloud: the particles' extinction x their
+// mean chord density x the layer's thickness. Averaged over the sky it is x coverage x the
+// fraction of a covered cell's column that particles fill (kFlatFill, heuristic).
+double flatLayerOpticalThickness(const CloudSettings& s);
+inline constexpr double kFlatFill = 0.5;
+
 // Every particle of the frame for a camera at cameraPosition_m (world), as GPU structs relative
 // to the camera, sorted back to front (farthest first; ties by a stable per-particle key).
 std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cameraPosition_m);

@@ -136,8 +136,17 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
     cf.scatSize = glm::vec4(tables->scattering.size);
     cf.odSize = glm::vec4(tables->opticalDepth.size);
+    // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out
+    // to the horizon, over a world-aligned coverage grid reaching 4 cut-offs from the camera.
+    const double cut = cs.quality.cutoffDistance_m;
+    const int gridSize = 128;
+    const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
+    cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
+                              float(clouds::kFlatFill));
+    cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
+    cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
     const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
-    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending));
+    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid));
     if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
       final_ = vk::Image();
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));

@@ -39,4 +39,8 @@
 #define CLOUD_COMPOSITE_DEPTH 3              // at the particles' resolution
 #define CLOUD_COMPOSITE_ATMOSPHERE 4
 #define CLOUD_COMPOSITE_FRAME 5
+#define CLOUD_COMPOSITE_CLOUD_FRAME 6        // uniform CloudFrameParams (the flat layer)
+#define CLOUD_COMPOSITE_COVERAGE 7           // sampler2D R16F: coverage around the camera
+#define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's tables, for the flat layer's light
+#define CLOUD_COMPOSITE_IRRADIANCE 9
 #endif
