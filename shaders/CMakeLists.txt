@@ -21,6 +21,7 @@ set(CUMULUS_SHADER_SOURCES
   clouds/light.comp
   clouds/blend.comp
   clouds/cull.comp
+  clouds/shafts.comp
   clouds/composite.comp
 )
 

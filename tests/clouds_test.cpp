@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "clouds/field.hpp"
+#include "clouds/shadow.hpp"
 #include "clouds/tiles.hpp"
 #include "lut/noise.hpp"
 
@@ -324,6 +325,40 @@ TEST(CoverageGrid, WorldAlignedSoMovingTheCameraMovesNoTexel) {
     }
   EXPECT_NEAR(mean / 1024.0, raw / 1024.0, 0.03);
   EXPECT_GT(flatLayerOpticalThickness(s), 1.0);
+}
+
+TEST(SunShadowMap, AParticleShadowsTheAirBelowItByItsChord) {
+  // The sun at the zenith, one sphere of radius 400 m centred 1500 m above the camera.
+  lut::gpu::CloudParticle p{};
+  p.centre_m = glm::vec4(0.0f, 1500.0f, 0.0f, 0.02f);
+  p.axisX = glm::vec4(1.0f, 0.0f, 0.0f, 400.0f);
+  p.axisY = glm::vec4(0.0f, 1.0f, 0.0f, 400.0f);
+  p.axisZ = glm::vec4(0.0f, 0.0f, 1.0f, 400.0f);
+  const SunShadowMap m = computeSunShadowMap({p}, {0.0, 1.0, 0.0}, {50.0, 2.0, 50.0}, 64, 100.0);
+  // Where the texel centre is: its sun ray's distance from the sphere's axis.
+  int shaded = 0;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const glm::dvec2 uv = m.origin_m + (glm::dvec2(x, y) + 0.5) * 100.0;
+      const glm::dvec3 point = uv.x * m.axisU + uv.y * m.axisV;  // camera-relative, on the plane through the camera
+      const double off = glm::length(glm::dvec2(point.x, point.z));
+      const glm::vec4 t = m.texels[size_t(y) * 64 + size_t(x)];
+      if (off >= 400.0) {
+        EXPECT_EQ(t.x, 1.0f) << x << ", " << y;
+        continue;
+      }
+      ++shaded;
+      const double chord = 2.0 * std::sqrt(400.0 * 400.0 - off * off);
+      EXPECT_NEAR(t.x, std::exp(-0.02 * kMeanChordDensity * chord), 1e-4);
+      EXPECT_NEAR(t.y, (1500.0 - 0.5 * chord) * 1e-3, 1e-4);  // the span on the sun ray, km
+      EXPECT_NEAR(t.z, (1500.0 + 0.5 * chord) * 1e-3, 1e-4);
+    }
+  EXPECT_GT(shaded, 40);  // pi 4^2 texels of 100 m
+  // World-aligned: the corner sits on a multiple of the texel in world light-space coordinates.
+  const glm::dvec3 cam(50.0, 2.0, 50.0);
+  const double u = m.origin_m.x + glm::dot(cam, m.axisU), v = m.origin_m.y + glm::dot(cam, m.axisV);
+  EXPECT_NEAR(u / 100.0, std::round(u / 100.0), 1e-9);
+  EXPECT_NEAR(v / 100.0, std::round(v / 100.0), 1e-9);
 }
 
 }  // namespace

@@ -378,6 +378,26 @@ TEST(GoldenClouds, TemporalStability) {
   }
 }
 
+TEST(GoldenClouds, LightShaftsOnlyTakeLightAway) {
+  // The clouds' shadow in the air removes in-scatter, never adds it: with shafts every pixel is
+  // at most as bright as without (up to half-float rounding of the removal), and the shaded air
+  // of the back-lit scene is measurably darker.
+  RenderRequest req = loadScene("clouds_backlit");
+  const image::FloatImage with = render(req);
+  req.clouds.light_shafts = false;
+  const image::FloatImage without = render(req);
+  ASSERT_FALSE(with.empty());
+  double sumWith = 0.0, sumWithout = 0.0;
+  for (int y = 0; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) {
+      const double a = luminance(at(with, x, y)), b = luminance(at(without, x, y));
+      EXPECT_LE(a, b * (1.0 + 1e-3) + 1e-6) << x << ", " << y;
+      sumWith += a, sumWithout += b;
+    }
+  EXPECT_LT(sumWith, 0.998 * sumWithout);  // measured: 0.5 % darker
+  std::printf("light shafts: the back-lit scene is %.1f %% darker\n", 100.0 * (1.0 - sumWith / sumWithout));
+}
+
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
        {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {

@@ -41,7 +41,16 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorage
                                                   {CLOUD_COMPOSITE_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                   {CLOUD_COMPOSITE_COVERAGE, kSampled},
                                                   {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
-                                                  {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage}};
+                                                  {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage},
+                                                  {CLOUD_COMPOSITE_SHAFTS, kStorageImage}};
+constexpr vk::BindingDecl kShaftBindings[] = {{CLOUD_SHAFT_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                              {CLOUD_SHAFT_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                              {CLOUD_SHAFT_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
+                                              {CLOUD_SHAFT_AERIAL_INSCATTER, kStorageImage},
+                                              {CLOUD_SHAFT_AERIAL_TRANSMITTANCE, kStorageImage},
+                                              {CLOUD_SHAFT_SHADOW, kSampled},
+                                              {CLOUD_SHAFT_DEPTH, kStorageImage},
+                                              {CLOUD_SHAFT_OUT, kStorageImage}};
 constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageImage},
                                                 {CLOUD_RESOLVE_RADIANCE, kStorageImage},
                                                 {CLOUD_RESOLVE_BEHIND, kStorageImage},
@@ -98,6 +107,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
   CUMULUS_ASSIGN(p->coverageSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
                                                               VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
                                                               VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
+  CUMULUS_ASSIGN(p->shafts_, vk::Program::compute(ctx, "clouds/shafts.comp", kShaftBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->drawBuffer_, vk::Buffer::create(ctx, sizeof(VkDrawIndirectCommand),
                                                     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT,
                                                     vk::Buffer::Memory::DeviceLocal));
@@ -119,7 +129,8 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
 }
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                         vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage) {
+                         vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage,
+                         const SunShadowMap* shadow) {
   if (downscale != 1 && downscale != 2 && downscale != 4)
     return makeError(ErrorKind::InvalidArgument, "cloud downscale must be 1, 2 or 4, got " + std::to_string(downscale));
   // Rounded up: the viewport maps the whole frame onto it either way.
@@ -154,6 +165,27 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   if (flatCoverage)
     for (size_t i = 0; i < halves.size(); ++i) halves[i] = glm::packHalf1x16(flatCoverage->values[i]);
   CUMULUS_TRY(coverage_.upload(ctx_, halves.data(), halves.size() * sizeof(uint16_t)));
+  // The clouds' shadow for light shafts (a texel of full sun when off).
+  const uint32_t ns = shadow ? uint32_t(shadow->size) : 1u;
+  if (!shadowMap_.get() || shadowMap_.extent().width != ns) {
+    shadowMap_ = vk::Image();
+    CUMULUS_ASSIGN(shadowMap_, vk::Image::create(ctx_, {ns, ns, 1}, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_SAMPLED_BIT));
+  }
+  std::vector<uint16_t> shadowHalves(size_t(ns) * ns * 4, 0);
+  for (size_t i = 0; i < size_t(ns) * ns; ++i) {
+    // Texels no particle covers keep a zero span (not the +-1e9 sentinels, which half floats
+    // cannot hold and filtering would spread).
+    glm::vec4 t = shadow ? shadow->texels[i] : glm::vec4(1.0f, 0.0f, 0.0f, 0.0f);
+    if (t.y > t.z) t.y = t.z = 0.0f;
+    for (int c = 0; c < 4; ++c) shadowHalves[4 * i + size_t(c)] = glm::packHalf1x16(t[c]);
+  }
+  CUMULUS_TRY(shadowMap_.upload(ctx_, shadowHalves.data(), shadowHalves.size() * sizeof(uint16_t)));
+  const vk::Extent3 shaftSize{std::max(1u, (outputSize.width + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE),
+                              std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};
+  if (!shaftImage_.get() || shaftImage_.extent().width != shaftSize.width || shaftImage_.extent().height != shaftSize.height) {
+    shaftImage_ = vk::Image();
+    CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+  }
   count_ = uint32_t(particles.size());
   if (!cloudTarget_.get() || cloudTarget_.extent().width != size.width || cloudTarget_.extent().height != size.height) {
     cloudTarget_ = vk::Image();
@@ -233,7 +265,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   using vk::Bind;
   const bool volume = blending_ == Blending::Volume;
   // A fresh arena per frame: the particle buffer may have been replaced.
-  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 5));
+  CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 6));
   std::vector<Bind> pb = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
                           Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLES, particleBuffer_),
@@ -278,8 +310,18 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::buffer_(CLOUD_COMPOSITE_CLOUD_FRAME, frameBuffer_),
                      Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, coverageSampler_.get()),
                      Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
-                     Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance())};
+                     Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance()),
+                     Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_)};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
+  const Bind sb[] = {Bind::buffer_(CLOUD_SHAFT_ATMOSPHERE, atm.paramsBuffer()),
+                     Bind::buffer_(CLOUD_SHAFT_FRAME, atm.frameBuffer()),
+                     Bind::buffer_(CLOUD_SHAFT_CLOUD_FRAME, frameBuffer_),
+                     Bind::storageImage(CLOUD_SHAFT_AERIAL_INSCATTER, atm.aerialInscatter()),
+                     Bind::storageImage(CLOUD_SHAFT_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
+                     Bind::sampled(CLOUD_SHAFT_SHADOW, shadowMap_, coverageSampler_.get()),
+                     Bind::storageImage(CLOUD_SHAFT_DEPTH, cloudDepth_),
+                     Bind::storageImage(CLOUD_SHAFT_OUT, shaftImage_)};
+  CUMULUS_ASSIGN(VkDescriptorSet shaftSet, arena_.set(ctx_, shafts_, sb));
 
   const vk::Extent3 e = out.extent();
   if (timer) timer->begin(cmd, "clouds.light+cull");
@@ -327,9 +369,15 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
                 VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
   }
-  if (timer) timer->begin(cmd, "clouds.composite");
   // Plain alpha blending keeps no depth: its clouds are taken as in front of the ground.
   const uint32_t hasDepth = volume ? 1u : 0u;
+  if (timer) timer->begin(cmd, "clouds.shafts");
+  const vk::Extent3 se = shaftImage_.extent();
+  vk::dispatch(cmd, shafts_, shaftSet, &hasDepth, sizeof hasDepth, {se.width, se.height, 1}, {8, 8, 1});
+  if (timer) timer->end(cmd);
+  vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+  if (timer) timer->begin(cmd, "clouds.composite");
   vk::dispatch(cmd, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,

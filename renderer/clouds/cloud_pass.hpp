@@ -8,6 +8,7 @@
 
 #include "atmosphere/atmosphere.hpp"
 #include "clouds/field.hpp"
+#include "clouds/shadow.hpp"
 #include "lut/cloud_lut_gpu.hpp"
 #include "shared/cloud_bindings.h"
 #include "vk/pipeline.hpp"
@@ -47,9 +48,11 @@ class CloudPass {
   // Uploads per-frame data; call before recording render().
   // The particles are drawn at 1/downscale (1, 2 or 4) of outputSize and upsampled.
   // flatCoverage: the distant flat layer's coverage (frame.flatLayer and coverageMap describe
-  // it), or null when it is off.
+  // it), or null when it is off; shadow: the clouds' shadow for light shafts (frame.shafts and
+  // shadowAxis* describe it), or null.
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
-                vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage = nullptr);
+                vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage = nullptr,
+                const SunShadowMap* shadow = nullptr);
 
   // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
   // record() (RGBA16F).
@@ -66,7 +69,8 @@ class CloudPass {
   vk::Program particles_, composite_, light_, cull_;
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
-  vk::Image coverage_;
+  vk::Image coverage_, shadowMap_, shaftImage_;
+  vk::Program shafts_;
   vk::UniqueSampler coverageSampler_;
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;

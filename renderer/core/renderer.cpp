@@ -86,6 +86,11 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
   return c;
 }
 
+// Of the in-scatter in the clouds' shadow, the share the shafts remove: the aerial volume's
+// in-scatter also holds multiply scattered light, which still reaches shadowed air
+// (heuristic; single scattering is most of it over the few kilometres under a cloud).
+constexpr double kShaftStrength = 0.8;
+
 // Depth only clips.
 glm::mat4 Renderer::clipFromView(const RenderRequest& r) {
   const CameraBasis b = cameraBasis(r.camera.heading_deg, r.camera.pitch_deg, r.camera.roll_deg);
@@ -145,8 +150,15 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
                               float(clouds::kFlatFill));
     cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
     cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
+    // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
+    // range the shafts are marched over), 125 m per texel.
+    const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(particles, toSun, request.camera.position_m, 256, 125.0);
+    cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
+    cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
+    cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), request.clouds.light_shafts ? 1.0f : 0.0f,
+                          float(kShaftStrength));
     const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
-    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid));
+    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
     if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
       final_ = vk::Image();
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));

@@ -159,6 +159,8 @@ std::vector<SectionSpec> buildSchema() {
                           "How overlapping particles combine: 'volume' merges them as one medium (volume-aware "
                           "blending), 'alpha' blends each over the next (plain back-to-front, for comparison).",
                           {"volume", "alpha"}, REF(clouds.blending)),
+                   boolean("light_shafts", "Light shafts: the air in the clouds' shadow scatters less sunlight.",
+                           REF(clouds.light_shafts)),
                    choice("weather_map_png_base64",
                           "Optional coverage map: a base64 PNG whose first channel (0..1) replaces the large-scale "
                           "cloud field; row 0 at the north edge, centred on the origin, repeating.",

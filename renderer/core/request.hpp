@@ -48,7 +48,8 @@ struct CloudsRequest {
   int seed = 1;
   std::string quality = "normal";
   std::string resolution = "preset";  // of the particles: "preset", "full", "half", "quarter"
-  std::string blending = "volume";  // "volume" (volume-aware) or "alpha" (plain, for comparison)
+  std::string blending = "volume";
+  bool light_shafts = true;  // darken the air the clouds shade  // "volume" (volume-aware) or "alpha" (plain, for comparison)
   std::string weather_map_png_base64;  // empty: the procedural field
   glm::dvec2 weather_map_extent_m{20000.0, 20000.0};
 };

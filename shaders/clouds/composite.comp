@@ -43,7 +43,30 @@ Vec3 fetchIrradiance(IVec2 p) { return imageLoad(irradianceLut, p).rgb; }
 #define ATMO_HAS_TRANSMITTANCE
 #define ATMO_HAS_IRRADIANCE
 #include "lib/atmosphere.glsl"
+layout(binding = CLOUD_COMPOSITE_SHAFTS, rgba16f) uniform readonly image2D shaftImage;
 layout(push_constant) uniform Push { uint hasDepth; } push;
+
+// The in-scatter the clouds' shadow removes (clouds/shafts.comp), bilinear from its resolution
+// over the taps whose marched distance is not much longer than this pixel's (`reach`): at the
+// horizon a sky tap (32 km of air) must not darken the ground below it (a few km).
+Vec3 shaftsAt(ivec2 p, ivec2 s, Real reach) {
+  if (cloudFrame.shafts.z < 0.5) return Vec3(0.0);
+  ivec2 low = imageSize(shaftImage);
+  vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
+  ivec2 i0 = ivec2(floor(t));
+  vec2 f = t - vec2(i0);
+  Vec3 sum = Vec3(0.0);
+  Real weights = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    ivec2 o = ivec2(k & 1, k >> 1);
+    float w = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
+    vec4 tap = imageLoad(shaftImage, clamp(i0 + o, ivec2(0), low - 1));
+    if (tap.a > 1.25 * reach + 100.0) w *= 1e-3;
+    sum += w * tap.rgb;
+    weights += w;
+  }
+  return sum / max(weights, 1e-9);
+}
 
 const Real kFlatAsymmetry = 0.85;
 
@@ -105,5 +128,7 @@ void main() {
     }
   }
   Vec3 behind = background(imageLoad(skyImage, p).rgb, dir, ground);
-  imageStore(outImage, p, vec4(cloud.rgb + behind * (1.0 - cloud.a), 1.0));
+  // Light shafts: the air in front of everything scatters less where the clouds shade it.
+  Vec3 color = max(cloud.rgb + behind * (1.0 - cloud.a) - shaftsAt(p, s, min(ground, frame.aerial.x)), Vec3(0.0));
+  imageStore(outImage, p, vec4(color, 1.0));
 }

@@ -43,4 +43,16 @@
 #define CLOUD_COMPOSITE_COVERAGE 7           // sampler2D R16F: coverage around the camera
 #define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's tables, for the flat layer's light
 #define CLOUD_COMPOSITE_IRRADIANCE 9
+#define CLOUD_COMPOSITE_SHAFTS 10            // RGBA16F: in-scatter the clouds' shadow removes, at the shafts' resolution
+// Light shafts (compute, at 1/CLOUD_SHAFT_DOWNSCALE of the output).
+#define CLOUD_SHAFT_DOWNSCALE 4
+#define CLOUD_SHAFT_STEPS 12
+#define CLOUD_SHAFT_ATMOSPHERE 0
+#define CLOUD_SHAFT_FRAME 1
+#define CLOUD_SHAFT_CLOUD_FRAME 2
+#define CLOUD_SHAFT_AERIAL_INSCATTER 3
+#define CLOUD_SHAFT_AERIAL_TRANSMITTANCE 4
+#define CLOUD_SHAFT_SHADOW 5                 // sampler2D RGBA16F: (transmittance, low_km, high_km) per sun ray
+#define CLOUD_SHAFT_DEPTH 6                  // the particles' nearest-layer depth
+#define CLOUD_SHAFT_OUT 7
 #endif

@@ -46,4 +46,8 @@ struct CloudFrameParams {
   Vec4 flatLayer;      // x = altitude of its middle (m), y = vertical optical thickness of a cloud, z = 1: on, w = fill fraction
   Vec4 flatFade;       // x, y = distances (m) over which the particles fade out and the layer in
   Vec4 coverageMap;    // xy = world (x, z) of the coverage texture's corner (m), z = texel size (m), w = texels per side
+  // Light shafts (clouds/shafts.comp): the light-space shadow map of the clouds.
+  Vec4 shadowAxisU;    // xyz unit, orthogonal to the sun; w = u of the map's corner (m, camera-relative)
+  Vec4 shadowAxisV;    // xyz unit; w = v of the corner
+  Vec4 shafts;         // x = texel size (m), y = texels per side, z = 1: on, w = strength
 };
