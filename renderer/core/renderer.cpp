@@ -113,6 +113,14 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
   atmosphere_->setFrame(frameParams(request));
   const bool withClouds = request.clouds.coverage > 0.0;
   particleCount_ = 0;
+  // Host-side phases are timed too ("cpu.*"), listed after the device passes.
+  std::vector<vk::PassTime> cpu;
+  auto lapStart = std::chrono::steady_clock::now();
+  auto lap = [&](const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    cpu.push_back({name, std::chrono::duration<double, std::milli>(now - lapStart).count()});
+    lapStart = now;
+  };
   if (withClouds) {
     CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
     CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
@@ -127,9 +135,12 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     if (!cloudPass_) {
       CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_, cloudBlendPath_));
     }
+    lapStart = std::chrono::steady_clock::now();
     auto particles = clouds::buildParticles(cs, request.camera.position_m);
+    lap("cpu.particles");
     const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
     clouds::computeLightOcclusion(particles, toSun, cs.quality.innerCellSize_m);
+    lap("cpu.occlusion");
     particleCount_ = particles.size();
     lut::gpu::CloudFrameParams cf{};
     const glm::mat4 m = clipFromView(request);
@@ -146,6 +157,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     const double cut = cs.quality.cutoffDistance_m;
     const int gridSize = 128;
     const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
+    lap("cpu.flat_coverage");
     cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
                               float(clouds::kFlatFill));
     cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
@@ -153,18 +165,21 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
     // range the shafts are marched over), 125 m per texel.
     const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(particles, toSun, request.camera.position_m, 256, 125.0);
+    lap("cpu.shadow_map");
     cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
     cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
     cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), request.clouds.light_shafts ? 1.0f : 0.0f,
                           float(kShaftStrength));
     const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
     CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
+    lap("cpu.upload");
     if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
       final_ = vk::Image();
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));
     }
   }
   Status recorded;
+  lapStart = std::chrono::steady_clock::now();
   CUMULUS_TRY(ctx_->submitAndWait([&](VkCommandBuffer cmd) {
     timer_.reset(cmd);
     atmosphere_->recordSkyView(cmd, &timer_);
@@ -173,10 +188,13 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, target_, final_, &timer_);
   }));
   CUMULUS_TRY(recorded);
+  lap("wall.device");  // submission to completion: the device passes above, as the host saw them
   CUMULUS_ASSIGN(out.passes, timer_.results(*ctx_));
   CUMULUS_ASSIGN(auto bytes, (withClouds ? final_ : target_).readback(*ctx_));
   out.image = image::FloatImage(int(size.width), int(size.height));
   std::memcpy(out.image.rgba.data(), bytes.data(), std::min(bytes.size(), out.image.rgba.size() * sizeof(float)));
+  lap("cpu.readback");
+  out.passes.insert(out.passes.end(), cpu.begin(), cpu.end());
   out.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

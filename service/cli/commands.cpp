@@ -214,15 +214,21 @@ Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat,
 }
 
 void printTiming(const Timing& t, const RenderRequest& request, int repeat, const std::string& device) {
-  std::printf("device time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
+  std::printf("time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
               request.output.width, request.output.height, device.c_str());
-  double total = 0;
+  // Device passes (timestamps), then the host's phases ("cpu.*") and the host's view of the
+  // whole submission ("wall.device"), which the device passes add up to.
+  double deviceMs = 0;
   for (const auto& name : t.order) {
     const double m = median(t.passMs.at(name));
-    total += m;
+    if (name.rfind("cpu.", 0) == 0 || name.rfind("wall.", 0) == 0) continue;
+    deviceMs += m;
     std::printf("  %-28s %9.3f ms\n", name.c_str(), m);
   }
-  std::printf("  %-28s %9.3f ms\n", "sum of pass medians", total);
+  std::printf("  %-28s %9.3f ms\n", "sum of device passes", deviceMs);
+  for (const auto& name : t.order)
+    if (name.rfind("cpu.", 0) == 0 || name.rfind("wall.", 0) == 0)
+      std::printf("  %-28s %9.3f ms\n", name.c_str(), median(t.passMs.at(name)));
   if (!t.wallMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (wall, median)", median(t.wallMs));
 }
 
