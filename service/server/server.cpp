@@ -150,6 +150,17 @@ std::unique_ptr<Service> Service::create(const ServerConfig& config, const Rende
   s->worker_ = std::make_unique<RenderWorker>(std::move(wo), s->metrics_);
   s->worker_->start();
   s->http_ = std::make_unique<httplib::Server>();
+  // httplib listens with a backlog of 5, compiled into Debian's library: a burst of clients
+  // overflows it and their connections stall until the kernel retries, past the clients' read
+  // timeouts. The listening socket is kept here and its backlog raised once bound (listen() on a
+  // listening socket updates the backlog). SO_REUSEADDR only, not httplib's SO_REUSEPORT: a
+  // second server on a port in use must fail to bind, not share it.
+  Service* raw = s.get();
+  s->http_->set_socket_options([raw](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    raw->listenSocket_ = int(sock);
+  });
   s->setUpRoutes();
   return s;
 }
@@ -160,15 +171,17 @@ Service::~Service() {
 }
 
 Result<int> Service::bind() {
-  if (config_.port == 0) {
-    const int port = http_->bind_to_any_port(config_.address);
+  int port = config_.port;
+  if (port == 0) {
+    port = http_->bind_to_any_port(config_.address);
     if (port <= 0) return makeError(ErrorKind::Io, "cannot bind " + config_.address + " on any port");
-    return port;
-  }
-  if (!http_->bind_to_port(config_.address, config_.port))
+  } else if (!http_->bind_to_port(config_.address, config_.port)) {
     return makeError(ErrorKind::Io, "cannot bind " + config_.address + ":" + std::to_string(config_.port) +
                                         " (in use, or not an address of this machine)");
-  return config_.port;
+  }
+  if (listenSocket_ >= 0 && ::listen(listenSocket_, kListenBacklog) != 0)
+    log::warn("cannot raise the listen backlog; bursts of connections may stall");
+  return port;
 }
 
 void Service::run() {

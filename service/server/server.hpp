@@ -44,6 +44,8 @@ class Service {
   Metrics metrics_;
   std::unique_ptr<RenderWorker> worker_;
   std::unique_ptr<httplib::Server> http_;
+  int listenSocket_ = -1;                   // set by the socket-options hook when binding
+  static constexpr int kListenBacklog = 512;
 };
 
 // Which image a request gets: output.format when it is "png" or "exr", otherwise the first of
