@@ -362,6 +362,17 @@ TEST(Server, ConcurrentClientsGetTheirOwnImages) {
   EXPECT_EQ(mismatches, 0);
 }
 
+TEST(Server, ASecondServerOnAPortInUseFailsToBindWithTheReason) {
+  Running first;
+  ServerConfig config = testConfig();
+  config.port = first.port();
+  auto second = Service::create(config, testRenderer(), {});
+  auto bound = second->bind();
+  ASSERT_FALSE(bound.ok()) << "two servers share port " << first.port();
+  EXPECT_NE(bound.error().message.find(std::to_string(first.port())), std::string::npos) << bound.error().message;
+  second->shutdown();
+}
+
 TEST(Server, BurstBeyondTheQueueGets429WithRetryAfterAndNoServerError) {
   ServerConfig config = testConfig();
   config.queueDepth = 1;
