@@ -124,7 +124,9 @@ class Cli : public ::testing::Test {
   fs::path dir_, cache_;
 };
 
-const char* kSmallScene = R"({"output":{"width":64,"height":36}})";
+// Clear sky: each test has its own empty cache, and the clouds' tables take ~40 s to compute
+// (the golden and server tests cover clouds with a shared cache).
+const char* kSmallScene = R"({"clouds":{"coverage":0},"output":{"width":64,"height":36}})";
 
 // Decodes the EXR at `p` (failing the test if it does not decode).
 image::FloatImage readExrOrFail(const fs::path& p, image::Attributes* attrs) {
@@ -337,7 +339,7 @@ TEST_F(Cli, FormatOptionOverridesTheScene) {
 TEST_F(Cli, RenderReadsTheSceneFromStdin) {
   // A size unlike the other tests', so the output can only have come from this scene.
   const RunResult r = run({"render", "-", "--format=png", "-o", "piped"},
-                          std::string(R"({"output":{"width":40,"height":20}})"));
+                          std::string(R"({"clouds":{"coverage":0},"output":{"width":40,"height":20}})"));
   ASSERT_EQ(r.exitCode, 0) << r.describe();
   EXPECT_FALSE(fs::exists(path("piped.exr")));
   const auto png = readPngOrFail(path("piped.png"));

@@ -108,8 +108,17 @@ void checkGolden(const std::string& name, const image::FloatImage& actual, doubl
 // The view direction's pixel for a compass direction, when it is in view (test helper).
 struct Pixel { int x, y; };
 
-TEST(GoldenSky, DefaultScene) {
-  const RenderRequest req = loadScene("default");
+// The default scene without its clouds and with a level camera: the clear-sky checks below
+// (and the "default" golden) are about the atmosphere alone.
+RenderRequest clearDefault() {
+  RenderRequest req = loadScene("default");
+  req.clouds.coverage = 0.0;
+  req.camera.pitch_deg = 0.0;
+  return req;
+}
+
+TEST(GoldenSky, DefaultSceneWithoutClouds) {
+  const RenderRequest req = clearDefault();
   const image::FloatImage img = render(req);
   ASSERT_FALSE(img.empty());
   checkGolden("default", img);
@@ -146,7 +155,7 @@ TEST(GoldenSky, Sunset) {
 
 TEST(GoldenSky, ReddensAsTheSunNearsTheHorizon) {
   // The sky just above the horizon, towards the sun, for a falling sun: its red/blue ratio grows.
-  RenderRequest req = loadScene("default");
+  RenderRequest req = clearDefault();
   req.camera.heading_deg = 265.0;
   req.camera.pitch_deg = 0.0;
   req.sun.azimuth_deg = 265.0;
@@ -165,7 +174,7 @@ TEST(GoldenSky, ReddensAsTheSunNearsTheHorizon) {
 
 TEST(GoldenSky, ToleranceDetectsSmallModelChanges) {
   // The golden tolerance must be tight enough to see a 1 % change of the aerosol density.
-  RenderRequest req = loadScene("default");
+  RenderRequest req = clearDefault();
   const image::FloatImage base = render(req);
   req.atmosphere.mieDensityScale = 1.01;
   const image::FloatImage changed = render(req);
@@ -398,9 +407,31 @@ TEST(GoldenClouds, LightShaftsOnlyTakeLightAway) {
   std::printf("light shafts: the back-lit scene is %.1f %% darker\n", 100.0 * (1.0 - sumWith / sumWithout));
 }
 
+TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
+  // {} renders clouds: flat bases darker than the sunlit sky around them, tops brighter, seen
+  // through the haze (the upper frame has clouds, the horizon row is hazier than the zenith row).
+  RenderRequest req = loadScene("default");
+  EXPECT_GT(req.clouds.coverage, 0.0);
+  const image::FloatImage img = render(req);
+  ASSERT_FALSE(img.empty());
+  checkGolden("default_clouds", img);
+  RenderRequest clear = req;
+  clear.clouds.coverage = 0.0;
+  const image::FloatImage sky = render(clear);
+  int brighter = 0, darker = 0;
+  for (int y = 0; y < kHeight / 2; ++y)
+    for (int x = 0; x < kWidth; ++x) {
+      const double c = luminance(at(img, x, y)), b = luminance(at(sky, x, y));
+      if (c > 1.3 * b) ++brighter;
+      if (c < 0.9 * b) ++darker;
+    }
+  EXPECT_GT(brighter, kWidth * kHeight / 20) << "sunlit cloud sides and tops brighter than the sky";
+  EXPECT_GT(darker, kWidth * kHeight / 200) << "shaded bases darker than the sky";
+}
+
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
-       {"clouds_midday", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
+       {"clouds_midday", "clouds_low_sun", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
     const RenderRequest req = loadScene(name);
     const image::FloatImage img = render(req);
     ASSERT_FALSE(img.empty());

@@ -67,9 +67,11 @@ TEST(ParseRequest, EmptyObjectIsTheDefaultScene) {
   EXPECT_EQ(r.camera.position_m, glm::dvec3(0.0, 2.0, 0.0));
   EXPECT_EQ(r.camera.vfov_deg, 60.0);
   EXPECT_EQ(r.camera.heading_deg, 0.0);
-  EXPECT_EQ(r.camera.pitch_deg, 0.0);
+  EXPECT_EQ(r.camera.pitch_deg, 10.0);
   EXPECT_EQ(r.camera.roll_deg, 0.0);
   EXPECT_EQ(r.sun.elevation_deg, 30.0);
+  EXPECT_EQ(r.clouds.coverage, 0.4) << "the default scene is a cumulus sky";
+  EXPECT_EQ(r.output.exposure_ev, 2.0);
   EXPECT_EQ(r.output.width, 1280);
   EXPECT_EQ(r.output.height, 720);
   EXPECT_EQ(r.output.format, "both");

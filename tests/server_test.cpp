@@ -384,6 +384,14 @@ TEST(Server, BurstBeyondTheQueueGets429WithRetryAfterAndNoServerError) {
     return {};
   };
   Running s(config, hooks);
+  {
+    // Warm up first: the first cloud render compiles the cloud pipelines and allocates their
+    // images, which is not what the burst should be charged with.
+    auto c = s.client();
+    auto warm = render(c, kSmallPng);
+    ASSERT_TRUE(warm);
+    ASSERT_EQ(warm->status, 200);
+  }
   const size_t rssBefore_kib = residentKiB();
   std::atomic<int> ok{0}, tooMany{0}, serverErrors{0}, other{0}, missingRetryAfter{0};
   std::atomic<double> maxQueued{0};

@@ -17,7 +17,7 @@ namespace cumulus {
 struct CameraRequest {
   glm::dvec3 position_m{0.0, 2.0, 0.0};  // world frame: Y up, north -Z, east +X
   double heading_deg = 0.0;              // clockwise from north
-  double pitch_deg = 0.0;                // up from the horizon
+  double pitch_deg = 10.0;               // up from the horizon
   double roll_deg = 0.0;                 // banks right
   double vfov_deg = 60.0;                // vertical field of view
 };
@@ -33,13 +33,13 @@ struct OutputRequest {
   std::string format = "both";     // "exr", "png" or "both"
   std::string exr_pixel = "float";  // "float" or "half"
   int png_bits = 8;                 // 8 or 16
-  double exposure_ev = 3.0;         // PNG only: linear values are scaled by 2^exposure_ev
+  double exposure_ev = 2.0;         // PNG only: linear values are scaled by 2^exposure_ev
   std::string tone_curve = "filmic";  // "filmic" or "linear"
   bool dither = true;
 };
 
 struct CloudsRequest {
-  double coverage = 0.0;  // 0: no clouds (the default while the cloud frame is young)
+  double coverage = 0.4;  // 0: no clouds
   double density = 1.0;
   double base_altitude_m = 1500.0;
   double thickness_m = 800.0;
@@ -48,8 +48,8 @@ struct CloudsRequest {
   int seed = 1;
   std::string quality = "normal";
   std::string resolution = "preset";  // of the particles: "preset", "full", "half", "quarter"
-  std::string blending = "volume";
-  bool light_shafts = true;  // darken the air the clouds shade  // "volume" (volume-aware) or "alpha" (plain, for comparison)
+  std::string blending = "volume";  // "volume" (volume-aware) or "alpha" (plain, for comparison)
+  bool light_shafts = true;         // darken the air the clouds shade
   std::string weather_map_png_base64;  // empty: the procedural field
   glm::dvec2 weather_map_extent_m{20000.0, 20000.0};
 };

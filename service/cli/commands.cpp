@@ -234,7 +234,7 @@ void printTiming(const Timing& t, const RenderRequest& request, int repeat, cons
 
 // Named benchmark scenes: the clear sky and the cloud layer at several coverages.
 const std::map<std::string, std::string> kBenchScenes = {
-    {"sky", R"({})"},
+    {"sky", R"({"clouds":{"coverage":0}})"},
     {"clouds", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.5}})"},
     {"sparse", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.2}})"},
     {"overcast", R"({"camera":{"pitch_deg":10},"sun":{"elevation_deg":45,"azimuth_deg":150},"clouds":{"coverage":0.9}})"},
@@ -466,7 +466,11 @@ int cmdLutDump(const Options& o) {
   // A render prepares the precomputed tables and fills the per-frame ones for the scene.
   request->output.width = std::min(request->output.width, 64);
   request->output.height = std::min(request->output.height, 36);
-  if (auto r = (*renderer)->render(*request); !r) return fail(r.error());
+  // The atmosphere's tables do not depend on the clouds; without them the render needs no
+  // reference-particle tables (40 s cold). The header keeps the scene as given.
+  RenderRequest clear = *request;
+  clear.clouds.coverage = 0.0;
+  if (auto r = (*renderer)->render(clear); !r) return fail(r.error());
   auto& ctx = (*renderer)->context();
   if (name.rfind("aerial", 0) == 0) {
     if (auto s = ctx.submitAndWait([&](VkCommandBuffer cmd) { atm.recordAerial(cmd, nullptr); }); !s) return fail(s.error());

@@ -69,6 +69,7 @@ Vec3 shaftsAt(ivec2 p, ivec2 s, Real reach) {
 }
 
 const Real kFlatAsymmetry = 0.85;
+const Real kMaxShaftShare = 0.5;
 
 // The sky behind the particles: the sky image, with the flat layer where it is.
 Vec3 background(Vec3 sky, Vec3 dir, Real ground) {
@@ -128,7 +129,11 @@ void main() {
     }
   }
   Vec3 behind = background(imageLoad(skyImage, p).rgb, dir, ground);
-  // Light shafts: the air in front of everything scatters less where the clouds shade it.
-  Vec3 color = max(cloud.rgb + behind * (1.0 - cloud.a) - shaftsAt(p, s, min(ground, frame.aerial.x)), Vec3(0.0));
+  // Light shafts: the air in front of everything scatters less where the clouds shade it. The
+  // removal comes from the aerial-perspective volume, whose in-scatter towards a low sun can
+  // exceed what the coarser sky-view table put into the pixel; capped at kMaxShaftShare of the
+  // pixel per channel, so it darkens without turning the hue (a channel clamped to zero).
+  Vec3 color = cloud.rgb + behind * (1.0 - cloud.a);
+  color -= min(shaftsAt(p, s, min(ground, frame.aerial.x)), kMaxShaftShare * color);
   imageStore(outImage, p, vec4(color, 1.0));
 }
