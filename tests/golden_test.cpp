@@ -431,7 +431,7 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 
 TEST(GoldenClouds, CumulusLayer) {
   for (const std::string name :
-       {"clouds_midday", "clouds_low_sun", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
+       {"clouds_noon", "clouds_midday", "clouds_low_sun", "clouds_backlit", "clouds_above", "clouds_inside", "clouds_overcast", "clouds_sparse"}) {
     const RenderRequest req = loadScene(name);
     const image::FloatImage img = render(req);
     ASSERT_FALSE(img.empty());
