@@ -42,7 +42,9 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorage
                                                   {CLOUD_COMPOSITE_COVERAGE, kSampled},
                                                   {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
                                                   {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage},
-                                                  {CLOUD_COMPOSITE_SHAFTS, kStorageImage}};
+                                                  {CLOUD_COMPOSITE_SHAFTS, kStorageImage},
+                                                  {CLOUD_COMPOSITE_CLOUDS_FILTERED, kSampled},
+                                                  {CLOUD_COMPOSITE_SHAFTS_FILTERED, kSampled}};
 constexpr vk::BindingDecl kShaftBindings[] = {{CLOUD_SHAFT_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                               {CLOUD_SHAFT_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                               {CLOUD_SHAFT_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
@@ -104,7 +106,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
   CUMULUS_ASSIGN(p->composite_, vk::Program::compute(ctx, "clouds/composite.comp", kCompositeBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->light_, vk::Program::compute(ctx, "clouds/light.comp", kParticleBindings, sizeof(uint32_t)));
   CUMULUS_ASSIGN(p->cull_, vk::Program::compute(ctx, "clouds/cull.comp", kCullBindings, sizeof(uint32_t)));
-  CUMULUS_ASSIGN(p->coverageSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
+  CUMULUS_ASSIGN(p->linearClampSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
                                                               VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
                                                               VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
   CUMULUS_ASSIGN(p->shafts_, vk::Program::compute(ctx, "clouds/shafts.comp", kShaftBindings, sizeof(uint32_t)));
@@ -184,13 +186,15 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
                               std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};
   if (!shaftImage_.get() || shaftImage_.extent().width != shaftSize.width || shaftImage_.extent().height != shaftSize.height) {
     shaftImage_ = vk::Image();
-    CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+    CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT,
+                                                  VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_SAMPLED_BIT));
   }
   count_ = uint32_t(particles.size());
   if (!cloudTarget_.get() || cloudTarget_.extent().width != size.width || cloudTarget_.extent().height != size.height) {
     cloudTarget_ = vk::Image();
     CUMULUS_ASSIGN(cloudTarget_, vk::Image::create(ctx_, size, kCloudFormat,
-                                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
+                                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
+                                                       VK_IMAGE_USAGE_SAMPLED_BIT));
     cloudDepth_ = vk::Image();
     CUMULUS_ASSIGN(cloudDepth_, vk::Image::create(ctx_, size, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
@@ -253,7 +257,7 @@ Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet p
   vkCmdEndRenderPass(cmd);
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   if (timer) timer->begin(cmd, "clouds.resolve");
   vk::dispatch(cmd, resolve_, resolveSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);
@@ -308,17 +312,19 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::buffer_(CLOUD_COMPOSITE_ATMOSPHERE, atm.paramsBuffer()),
                      Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer()),
                      Bind::buffer_(CLOUD_COMPOSITE_CLOUD_FRAME, frameBuffer_),
-                     Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, coverageSampler_.get()),
+                     Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, linearClampSampler_.get()),
                      Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
                      Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance()),
-                     Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_)};
+                     Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_),
+                     Bind::sampled(CLOUD_COMPOSITE_CLOUDS_FILTERED, cloudTarget_, linearClampSampler_.get()),
+                     Bind::sampled(CLOUD_COMPOSITE_SHAFTS_FILTERED, shaftImage_, linearClampSampler_.get())};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
   const Bind sb[] = {Bind::buffer_(CLOUD_SHAFT_ATMOSPHERE, atm.paramsBuffer()),
                      Bind::buffer_(CLOUD_SHAFT_FRAME, atm.frameBuffer()),
                      Bind::buffer_(CLOUD_SHAFT_CLOUD_FRAME, frameBuffer_),
                      Bind::storageImage(CLOUD_SHAFT_AERIAL_INSCATTER, atm.aerialInscatter()),
                      Bind::storageImage(CLOUD_SHAFT_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
-                     Bind::sampled(CLOUD_SHAFT_SHADOW, shadowMap_, coverageSampler_.get()),
+                     Bind::sampled(CLOUD_SHAFT_SHADOW, shadowMap_, linearClampSampler_.get()),
                      Bind::storageImage(CLOUD_SHAFT_DEPTH, cloudDepth_),
                      Bind::storageImage(CLOUD_SHAFT_OUT, shaftImage_)};
   CUMULUS_ASSIGN(VkDescriptorSet shaftSet, arena_.set(ctx_, shafts_, sb));
@@ -341,7 +347,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     vk::dispatch(cmd, blend_, particleSet, nullptr, 0, {low.width, low.height, 1}, {CLOUD_TILE_SIZE, CLOUD_TILE_SIZE, 1});
     if (timer) timer->end(cmd);
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   } else if (volume) {
     const Bind rb[] = {Bind::storageImage(CLOUD_RESOLVE_EXTENT, layerImages_[0]),
                        Bind::storageImage(CLOUD_RESOLVE_RADIANCE, layerImages_[1]),
@@ -351,7 +357,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     CUMULUS_ASSIGN(VkDescriptorSet resolveSet, arena_.set(ctx_, resolve_, rb));
     CUMULUS_TRY(recordVolumeRasterOrder(cmd, particleSet, resolveSet, timer));
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   } else {
     if (timer) timer->begin(cmd, "clouds.particles");
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
@@ -367,7 +373,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     vkCmdEndRendering(cmd);
     if (timer) timer->end(cmd);
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
-                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   }
   // Plain alpha blending keeps no depth: its clouds are taken as in front of the ground.
   const uint32_t hasDepth = volume ? 1u : 0u;
@@ -376,7 +382,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   vk::dispatch(cmd, shafts_, shaftSet, &hasDepth, sizeof hasDepth, {se.width, se.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT);
+              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   if (timer) timer->begin(cmd, "clouds.composite");
   vk::dispatch(cmd, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);

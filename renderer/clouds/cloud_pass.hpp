@@ -71,7 +71,7 @@ class CloudPass {
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
   vk::Image coverage_, shadowMap_, shaftImage_;
   vk::Program shafts_;
-  vk::UniqueSampler coverageSampler_;
+  vk::UniqueSampler linearClampSampler_;
   vk::DescriptorArena arena_;
   uint32_t count_ = 0;
   Blending blending_ = Blending::Volume;

@@ -155,7 +155,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out
     // to the horizon, over a world-aligned coverage grid reaching 4 cut-offs from the camera.
     const double cut = cs.quality.cutoffDistance_m;
-    const int gridSize = 128;
+    const int gridSize = 96;  // 3.3 km texels at normal quality, prefiltered: the haze hides more
     const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
     lap("cpu.flat_coverage");
     cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
@@ -178,6 +178,11 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
       CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));
     }
   }
+  const VkDeviceSize imageBytes = VkDeviceSize(size.width) * size.height * 4 * sizeof(float);
+  if (!readback_.get() || readback_.size() < imageBytes) {
+    readback_ = vk::Buffer();
+    CUMULUS_ASSIGN(readback_, vk::Buffer::create(*ctx_, imageBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, vk::Buffer::Memory::HostVisible));
+  }
   Status recorded;
   lapStart = std::chrono::steady_clock::now();
   CUMULUS_TRY(ctx_->submitAndWait([&](VkCommandBuffer cmd) {
@@ -186,13 +191,14 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     if (withClouds) atmosphere_->recordAerial(cmd, &timer_);
     atmosphere_->recordSky(cmd, target_, &timer_);
     if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, target_, final_, &timer_);
+    // The readback copy rides in the same submission, into a buffer kept between renders.
+    (withClouds ? final_ : target_).recordCopyTo(cmd, readback_);
   }));
   CUMULUS_TRY(recorded);
   lap("wall.device");  // submission to completion: the device passes above, as the host saw them
   CUMULUS_ASSIGN(out.passes, timer_.results(*ctx_));
-  CUMULUS_ASSIGN(auto bytes, (withClouds ? final_ : target_).readback(*ctx_));
   out.image = image::FloatImage(int(size.width), int(size.height));
-  std::memcpy(out.image.rgba.data(), bytes.data(), std::min(bytes.size(), out.image.rgba.size() * sizeof(float)));
+  std::memcpy(out.image.rgba.data(), readback_.mapped(), out.image.rgba.size() * sizeof(float));
   lap("cpu.readback");
   out.passes.insert(out.passes.end(), cpu.begin(), cpu.end());
   out.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

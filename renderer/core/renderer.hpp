@@ -73,6 +73,7 @@ class Renderer {
   std::optional<uint64_t> cloudTexturesKey_;  // the tables the textures were made from
   std::unique_ptr<clouds::CloudPass> cloudPass_;
   clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;
+  vk::Buffer readback_;  // host-visible copy of the last output image
   vk::Image final_;
   size_t particleCount_ = 0;
 

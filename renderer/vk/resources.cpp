@@ -189,19 +189,23 @@ Status Image::upload(Context& ctx, const void* data, size_t size) {
   });
 }
 
+void Image::recordCopyTo(VkCommandBuffer cmd, const Buffer& buffer) const {
+  barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
+          VK_ACCESS_2_TRANSFER_READ_BIT);
+  transition(cmd, image_.get(), VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
+  VkBufferImageCopy region{};
+  region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+  region.imageExtent = {extent_.width, extent_.height, extent_.depth};
+  vkCmdCopyImageToBuffer(cmd, image_.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buffer.get(), 1, &region);
+  transition(cmd, image_.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_IMAGE_LAYOUT_GENERAL);
+  barrier(cmd, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
+          VK_ACCESS_2_HOST_READ_BIT);
+}
+
 Result<std::vector<uint8_t>> Image::readback(Context& ctx) const {
   const size_t size = extent_.texels() * bytesPerTexel();
   CUMULUS_ASSIGN(Buffer staging, Buffer::create(ctx, size, VK_BUFFER_USAGE_TRANSFER_DST_BIT, Buffer::Memory::HostVisible));
-  CUMULUS_TRY(ctx.submitAndWait([&](VkCommandBuffer cmd) {
-    transition(cmd, image_.get(), VK_IMAGE_LAYOUT_GENERAL, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL);
-    VkBufferImageCopy region{};
-    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    region.imageExtent = {extent_.width, extent_.height, extent_.depth};
-    vkCmdCopyImageToBuffer(cmd, image_.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, staging.get(), 1, &region);
-    transition(cmd, image_.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_IMAGE_LAYOUT_GENERAL);
-    barrier(cmd, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
-            VK_ACCESS_2_HOST_READ_BIT);
-  }));
+  CUMULUS_TRY(ctx.submitAndWait([&](VkCommandBuffer cmd) { recordCopyTo(cmd, staging); }));
   const auto* p = static_cast<const uint8_t*>(staging.mapped());
   return std::vector<uint8_t>(p, p + size);
 }

@@ -61,6 +61,9 @@ class Image {
   // Whole-image transfers of tightly packed texels (x fastest, then y, then z).
   Status upload(Context& ctx, const void* data, size_t size);
   Result<std::vector<uint8_t>> readback(Context& ctx) const;
+  // Records a copy of the whole image into `buffer` (made with TRANSFER_DST usage, large enough),
+  // visible to the host once the submission completes; after everything recorded before it.
+  void recordCopyTo(VkCommandBuffer cmd, const Buffer& buffer) const;
 
  private:
   UniqueImage image_;

@@ -44,13 +44,19 @@ Vec3 fetchIrradiance(IVec2 p) { return imageLoad(irradianceLut, p).rgb; }
 #define ATMO_HAS_IRRADIANCE
 #include "lib/atmosphere.glsl"
 layout(binding = CLOUD_COMPOSITE_SHAFTS, rgba16f) uniform readonly image2D shaftImage;
+layout(binding = CLOUD_COMPOSITE_CLOUDS_FILTERED) uniform sampler2D cloudFiltered;
+layout(binding = CLOUD_COMPOSITE_SHAFTS_FILTERED) uniform sampler2D shaftFiltered;
 layout(push_constant) uniform Push { uint hasDepth; } push;
+// Where no tap can be rejected (no ground on the pixel's ray, or no depth kept) the depth-aware
+// upsamples equal plain bilinear filtering, which the sampler does in one fetch instead of
+// eight image loads (most of the composite's time on lavapipe).
 
 // The in-scatter the clouds' shadow removes (clouds/shafts.comp), bilinear from its resolution
 // over the taps whose marched distance is not much longer than this pixel's (`reach`): at the
 // horizon a sky tap (32 km of air) must not darken the ground below it (a few km).
 Vec3 shaftsAt(ivec2 p, ivec2 s, Real reach) {
   if (cloudFrame.shafts.z < 0.5) return Vec3(0.0);
+  if (reach >= frame.aerial.x) return textureLod(shaftFiltered, (vec2(p) + 0.5) / vec2(s), 0.0).rgb;
   ivec2 low = imageSize(shaftImage);
   vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
   ivec2 i0 = ivec2(floor(t));
@@ -115,6 +121,8 @@ void main() {
   vec4 cloud;
   if (low == s) {
     cloud = imageLoad(cloudImage, p);
+  } else if (push.hasDepth == 0u || ground >= 3.0e38) {
+    cloud = textureLod(cloudFiltered, (vec2(p) + 0.5) / vec2(s), 0.0);
   } else {
     vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
     ivec2 i0 = ivec2(floor(t));
