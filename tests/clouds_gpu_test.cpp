@@ -122,7 +122,7 @@ class CloudsGpu : public test::GpuTest {
       atm_->recordSkyView(cmd, nullptr);
       atm_->recordAerial(cmd, nullptr);
       atm_->recordSky(cmd, sky_, nullptr);
-      recorded = pass->record(cmd, *luts_, *atm_, sky_, out_, nullptr);
+      recorded = pass->record(cmd, *luts_, *atm_, out_, nullptr);
     }).ok());
     EXPECT_TRUE(recorded.ok()) << recorded.error().message;
     auto bytes = pass->clouds().readback(gpu());

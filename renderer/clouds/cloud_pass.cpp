@@ -32,7 +32,7 @@ constexpr vk::BindingDecl kBlendBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                               {CLOUD_BINDING_TILE_DEPTH, kStorageImage}};
 constexpr vk::BindingDecl kCullBindings[] = {CLOUD_PARTICLE_BINDINGS, {CLOUD_BINDING_DRAW, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
 #undef CLOUD_PARTICLE_BINDINGS
-constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKY, kStorageImage},
+constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKYVIEW, kStorageImage},
                                                   {CLOUD_COMPOSITE_CLOUDS, kStorageImage},
                                                   {CLOUD_COMPOSITE_OUT, kStorageImage},
                                                   {CLOUD_COMPOSITE_DEPTH, kStorageImage},
@@ -265,7 +265,7 @@ Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet p
 }
 
 Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts, const atmosphere::Atmosphere& atm,
-                         const vk::Image& sky, const vk::Image& out, vk::GpuTimer* timer) {
+                         const vk::Image& out, vk::GpuTimer* timer) {
   using vk::Bind;
   const bool volume = blending_ == Blending::Volume;
   // A fresh arena per frame: the particle buffer may have been replaced.
@@ -305,7 +305,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   } else {
     CUMULUS_ASSIGN(particleSet, arena_.set(ctx_, volume ? volumeParticles_ : particles_, pb));
   }
-  const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKY, sky),
+  const Bind cb[] = {Bind::storageImage(CLOUD_COMPOSITE_SKYVIEW, atm.skyView()),
                      Bind::storageImage(CLOUD_COMPOSITE_CLOUDS, cloudTarget_),
                      Bind::storageImage(CLOUD_COMPOSITE_OUT, out),
                      Bind::storageImage(CLOUD_COMPOSITE_DEPTH, cloudDepth_),

@@ -40,10 +40,11 @@ class CloudPass {
   // draw order (reads the compaction back; for tests).
   Result<std::vector<uint32_t>> visibleParticles() const;
 
-  // Records the particles uploaded last (back to front) over `sky` into `out` (both
-  // R32G32B32A32_SFLOAT, same size). The atmosphere's per-frame tables must be current.
+  // Records the particles uploaded last (back to front) and the sky behind them into `out`
+  // (R32G32B32A32_SFLOAT, the output size). The atmosphere's per-frame tables (sky view,
+  // aerial perspective) must be recorded before.
   Status record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts, const atmosphere::Atmosphere& atm,
-                const vk::Image& sky, const vk::Image& out, vk::GpuTimer* timer);
+                const vk::Image& out, vk::GpuTimer* timer);
 
   // Uploads per-frame data; call before recording render().
   // The particles are drawn at 1/downscale (1, 2 or 4) of outputSize and upsampled.

@@ -189,8 +189,9 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     timer_.reset(cmd);
     atmosphere_->recordSkyView(cmd, &timer_);
     if (withClouds) atmosphere_->recordAerial(cmd, &timer_);
-    atmosphere_->recordSky(cmd, target_, &timer_);
-    if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, target_, final_, &timer_);
+    // A cloud frame computes the sky in its composite; the sky pass draws the clear sky.
+    if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, final_, &timer_);
+    else atmosphere_->recordSky(cmd, target_, &timer_);
     // The readback copy rides in the same submission, into a buffer kept between renders.
     (withClouds ? final_ : target_).recordCopyTo(cmd, readback_);
   }));

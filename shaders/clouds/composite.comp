@@ -1,7 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Final image: the clouds (premultiplied, over) in front of the distant flat cloud layer and
-// the sky, which they hide.
+// the sky (with the sun disk and the ground), which they hide.
 //
 // The particles may have been drawn at a lower resolution: each output pixel takes the bilinear
 // footprint of the four nearest cloud texels, and a texel whose nearest cloud lies beyond this
@@ -26,7 +26,7 @@
 #include "shared/cloud_types.h"
 #include "shared/cloud_bindings.h"
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = CLOUD_COMPOSITE_SKY, rgba32f) uniform readonly image2D skyImage;
+layout(binding = CLOUD_COMPOSITE_SKYVIEW, rgba32f) uniform readonly image2D skyViewLut;
 layout(binding = CLOUD_COMPOSITE_CLOUDS, rgba16f) uniform readonly image2D cloudImage;
 layout(binding = CLOUD_COMPOSITE_DEPTH, r32f) uniform readonly image2D cloudDepth;
 layout(binding = CLOUD_COMPOSITE_OUT, rgba32f) uniform writeonly image2D outImage;
@@ -40,8 +40,11 @@ IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
 IVec2 irradianceSize() { return imageSize(irradianceLut); }
 Vec3 fetchIrradiance(IVec2 p) { return imageLoad(irradianceLut, p).rgb; }
+IVec2 skyViewSize() { return imageSize(skyViewLut); }
+Vec3 fetchSkyView(IVec2 p) { return imageLoad(skyViewLut, p).rgb; }
 #define ATMO_HAS_TRANSMITTANCE
 #define ATMO_HAS_IRRADIANCE
+#define ATMO_HAS_SKYVIEW
 #include "lib/atmosphere.glsl"
 layout(binding = CLOUD_COMPOSITE_SHAFTS, rgba16f) uniform readonly image2D shaftImage;
 layout(binding = CLOUD_COMPOSITE_CLOUDS_FILTERED) uniform sampler2D cloudFiltered;
@@ -136,7 +139,9 @@ void main() {
       if (visible) cloud += w * imageLoad(cloudImage, q);
     }
   }
-  Vec3 behind = background(imageLoad(skyImage, p).rgb, dir, ground);
+  // The sky is evaluated here (the same skyRadiance as the sky pass), not read from a sky
+  // image: a cloud frame skips the sky pass and its full-resolution image.
+  Vec3 behind = background(skyRadiance(atmosphere, frame, dir), dir, ground);
   // Light shafts: the air in front of everything scatters less where the clouds shade it. The
   // removal comes from the aerial-perspective volume, whose in-scatter towards a low sun can
   // exceed what the coarser sky-view table put into the pixel; capped at kMaxShaftShare of the

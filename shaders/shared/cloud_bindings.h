@@ -33,7 +33,7 @@
 #define CLOUD_RESOLVE_BEHIND 2
 #define CLOUD_RESOLVE_OUT 3
 #define CLOUD_RESOLVE_DEPTH 4                // R32F: distance to the nearest cloud layer's front
-#define CLOUD_COMPOSITE_SKY 0
+#define CLOUD_COMPOSITE_SKYVIEW 0            // the atmosphere's sky-view table (the sky is computed here)
 #define CLOUD_COMPOSITE_CLOUDS 1             // at the particles' resolution
 #define CLOUD_COMPOSITE_OUT 2
 #define CLOUD_COMPOSITE_DEPTH 3              // at the particles' resolution
