@@ -8,11 +8,13 @@
 #include <ImfName.h>
 #include <ImfOutputFile.h>
 #include <ImfStringAttribute.h>
+#include <ImfThreading.h>
 
 #include <Iex.h>
 #include <half.h>
 
 #include <algorithm>
+#include <thread>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -86,6 +88,9 @@ void installOpenExrLimits() {
     Imf::Header::setMaxImageSize(kMaxExrSide_px, kMaxExrSide_px);
     // Tiled files from other tools: a tile buffer is allocated whole, 2048^2 RGBA float = 64 MiB.
     Imf::Header::setMaxTileSize(2048, 2048);
+    // Line blocks are compressed on every core; the file's bytes do not depend on it (blocks
+    // are written in order).
+    Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency())));
     return true;
   }();
   (void)installed;

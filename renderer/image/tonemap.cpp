@@ -1,5 +1,7 @@
 #include "image/tonemap.hpp"
 
+#include "common/parallel.hpp"
+
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -127,7 +129,9 @@ Result<std::vector<uint16_t>> toneMapRgb(const FloatImage& image, const ToneMapS
     return makeError(ErrorKind::Internal, "out of memory tone mapping a " + std::to_string(image.width) + "x" +
                                               std::to_string(image.height) + " image");
   }
-  for (int y = 0; y < image.height; ++y) {
+  // Rows on every core: each pixel's code depends only on its value and position (the dither is
+  // a hash of it), so the result is the same however the rows are shared out.
+  parallelFor(image.height, [&](int y) {
     for (int x = 0; x < image.width; ++x) {
       const float* p = image.pixel(x, y);
       uint16_t* out = codes.data() + (size_t(y) * size_t(image.width) + size_t(x)) * 3;
@@ -135,7 +139,7 @@ Result<std::vector<uint16_t>> toneMapRgb(const FloatImage& image, const ToneMapS
         out[c] = uint16_t(quantize(displayEncode(p[c], scale, settings.curve), settings.bits, settings.dither,
                                    uint32_t(x), uint32_t(y), c));
     }
-  }
+  });
   return codes;
 }
 
