@@ -154,10 +154,16 @@ const std::vector<const char*>& optionalDeviceExtensions() {
 }
 
 void ValidationLog::record(VkDebugUtilsMessageSeverityFlagBitsEXT severity, const char* message) {
-  if (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) ++errors_;
-  else if (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) ++warnings_;
-  else return;  // info and verbose are the loader's chatter, not findings
-  log::warn(std::string("vulkan: ") + message);
+  // Errors are logged as errors, so a --quiet run with --validation still shows them.
+  if (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) {
+    ++errors_;
+    log::error(std::string("vulkan: ") + message);
+  } else if (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
+    ++warnings_;
+    log::warn(std::string("vulkan: ") + message);
+  } else {
+    return;  // info and verbose are the loader's chatter, not findings
+  }
   std::lock_guard lock(mutex_);
   if (kept_.size() < kMaxKept) kept_.emplace_back(message);
 }
