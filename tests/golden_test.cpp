@@ -389,8 +389,9 @@ TEST(GoldenClouds, TemporalStability) {
 
 TEST(GoldenClouds, LightShaftsOnlyTakeLightAway) {
   // The clouds' shadow in the air removes in-scatter, never adds it: with shafts every pixel is
-  // at most as bright as without (up to half-float rounding of the removal), and the shaded air
-  // of the back-lit scene is measurably darker.
+  // at most as bright as without (this holds by construction of the removal, non-negative and
+  // capped; the check guards the composite's arithmetic), and, the part that can fail if the
+  // shafts stop working, the shaded air of the back-lit scene is measurably darker.
   RenderRequest req = loadScene("clouds_backlit");
   const image::FloatImage with = render(req);
   req.clouds.light_shafts = false;

@@ -164,7 +164,10 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
     // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
     // range the shafts are marched over), 125 m per texel.
-    const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(particles, toSun, request.camera.position_m, 256, 125.0);
+    // (Off: a 1-texel map, no CPU cost; the shafts pass then stores nothing.)
+    const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(
+        request.clouds.light_shafts ? particles : std::vector<lut::gpu::CloudParticle>{}, toSun, request.camera.position_m,
+        request.clouds.light_shafts ? 256 : 1, 125.0);
     lap("cpu.shadow_map");
     cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
     cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));

@@ -88,7 +88,7 @@ Vec3 background(Vec3 sky, Vec3 dir, Real ground) {
   Real R = atmosphere.bottomRadius_m + cloudFrame.flatLayer.x;
   Real c = (r - R) * (r + R);  // > 0 above the layer
   Real disc = (r * mu) * (r * mu) - c;
-  if (disc < 0.0 || (c > 0.0 && mu >= 0.0)) return sky;
+  if (disc < 0.0 || (c >= 0.0 && mu >= 0.0)) return sky;
   Real q = sqrt(disc);
   // Below: the far root; above: the near one, as c / (far root) without cancellation.
   Real t = c < 0.0 ? -r * mu + q : c / (-r * mu + q);
@@ -109,7 +109,9 @@ Vec3 background(Vec3 sky, Vec3 dir, Real ground) {
   Real transmitted = 1.0 / (1.0 + 0.75 * (1.0 - kFlatAsymmetry) * tauCloud);
   Real fromAbove = dot(up, dir) < 0.0 ? 1.0 : 0.0;
   Vec3 radiance = irradiance * (mix(transmitted, 1.0 - transmitted, fromAbove) / ATMO_PI);
-  Vec3 air = transmittanceAlongRay(atmosphere, r, mu, t, false);
+  // Seen from above the layer the ray goes on to the ground: the transmittance ratio must be
+  // taken on that branch (the sky branch clamps both ends to the horizon, giving no air at all).
+  Vec3 air = transmittanceAlongRay(atmosphere, r, mu, t, rayIntersectsGround(atmosphere, r, mu));
   return sky + (fade * opacity) * air * (radiance - sky);
 }
 

@@ -58,6 +58,10 @@ void main() {
   ivec2 depthSize = imageSize(cloudDepth);
   if (push.hasDepth != 0u)
     tMax = min(tMax, imageLoad(cloudDepth, clamp(ivec2(pixel / frame.projection.zw * vec2(depthSize)), ivec2(0), depthSize - 1)).x);
+  if (cloudFrame.shafts.z < 0.5) {  // off: nothing removed (and no shadow map to divide by)
+    imageStore(outImage, p, vec4(0.0, 0.0, 0.0, tMax));
+    return;
+  }
   Vec3 removed = Vec3(0.0);
   Vec3 before = Vec3(0.0);  // cumulative in-scatter at the segment's start (none at the camera)
   for (int k = 1; k <= CLOUD_SHAFT_STEPS; ++k) {
