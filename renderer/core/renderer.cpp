@@ -100,111 +100,115 @@ glm::mat4 Renderer::clipFromView(const RenderRequest& r) {
   return glm::mat4(proj * view);
 }
 
+// Host-side phases of a render, timed as consecutive laps ("cpu.*"), listed after the device passes.
+struct PhaseClock {
+  std::vector<vk::PassTime> phases;
+  std::chrono::steady_clock::time_point lapStart = std::chrono::steady_clock::now();
+  void restart() { lapStart = std::chrono::steady_clock::now(); }
+  void lap(const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    phases.push_back({name, std::chrono::duration<double, std::milli>(now - lapStart).count()});
+    lapStart = now;
+  }
+};
+
+Status Renderer::prepareClouds(const RenderRequest& request, vk::Extent3 size, PhaseClock& phases) {
+  CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
+  CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
+  // Re-upload when the tables in memory are not those the textures hold (cloudLuts() with other
+  // settings, e.g. by `cumulus particle`, replaces them).
+  if (!cloudTextures_ || cloudTexturesKey_ != cloudLutKey_) {
+    cloudTextures_.reset();
+    CUMULUS_ASSIGN(auto tex, lut::CloudLutTextures::create(*ctx_, *tables));
+    cloudTextures_ = std::move(tex);
+    cloudTexturesKey_ = cloudLutKey_;
+  }
+  if (!cloudPass_) {
+    CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_, cloudBlendPath_));
+  }
+  phases.restart();
+  auto particles = clouds::buildParticles(cs, request.camera.position_m);
+  phases.lap("cpu.particles");
+  const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
+  clouds::computeLightOcclusion(particles, toSun, cs.quality.innerCellSize_m);
+  phases.lap("cpu.occlusion");
+  particleCount_ = particles.size();
+  lut::gpu::CloudFrameParams cf{};
+  const glm::mat4 m = clipFromView(request);
+  cf.clipFromView0 = m[0];
+  cf.clipFromView1 = m[1];
+  cf.clipFromView2 = m[2];
+  cf.clipFromView3 = m[3];
+  cf.toSun = glm::vec4(glm::vec3(toSun), 0.9f);
+  cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
+  cf.scatSize = glm::vec4(tables->scattering.size);
+  cf.odSize = glm::vec4(tables->opticalDepth.size);
+  // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out
+  // to the horizon, over a world-aligned coverage grid reaching 4 cut-offs from the camera.
+  const double cut = cs.quality.cutoffDistance_m;
+  const int gridSize = 96;  // 3.3 km texels at normal quality, prefiltered: the haze hides more
+  const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
+  phases.lap("cpu.flat_coverage");
+  cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
+                           float(clouds::kFlatFill));
+  cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
+  cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
+  // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
+  // range the shafts are marched over), 125 m per texel. Off: a 1-texel map, no CPU cost; the
+  // shafts pass then stores nothing.
+  const bool shafts = request.clouds.light_shafts;
+  const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(
+      shafts ? particles : std::vector<lut::gpu::CloudParticle>{}, toSun, request.camera.position_m, shafts ? 256 : 1, 125.0);
+  phases.lap("cpu.shadow_map");
+  cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
+  cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
+  cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
+  const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
+  CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
+  phases.lap("cpu.upload");
+  return {};
+}
+
 Result<RenderOutput> Renderer::render(const RenderRequest& request) {
   const auto start = std::chrono::steady_clock::now();
   RenderOutput out;
   CUMULUS_ASSIGN(out.precompute, atmosphere_->prepare(atmosphere::toGpu(request.atmosphere), cache()));
   const vk::Extent3 size{uint32_t(request.output.width), uint32_t(request.output.height), 1};
+  // One output image: the sky pass draws into it (clear sky), or the cloud composite writes it.
   if (!target_.get() || target_.extent().width != size.width || target_.extent().height != size.height) {
     target_ = vk::Image();
     CUMULUS_ASSIGN(target_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat,
                                               VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
-  }
-  atmosphere_->setFrame(frameParams(request));
-  const bool withClouds = request.clouds.coverage > 0.0;
-  particleCount_ = 0;
-  // Host-side phases are timed too ("cpu.*"), listed after the device passes.
-  std::vector<vk::PassTime> cpu;
-  auto lapStart = std::chrono::steady_clock::now();
-  auto lap = [&](const char* name) {
-    const auto now = std::chrono::steady_clock::now();
-    cpu.push_back({name, std::chrono::duration<double, std::milli>(now - lapStart).count()});
-    lapStart = now;
-  };
-  if (withClouds) {
-    CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
-    CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
-    // Re-upload when the tables in memory are not those the textures hold (cloudLuts() with other
-    // settings, e.g. by `cumulus particle`, replaces them).
-    if (!cloudTextures_ || cloudTexturesKey_ != cloudLutKey_) {
-      cloudTextures_.reset();
-      CUMULUS_ASSIGN(auto tex, lut::CloudLutTextures::create(*ctx_, *tables));
-      cloudTextures_ = std::move(tex);
-      cloudTexturesKey_ = cloudLutKey_;
-    }
-    if (!cloudPass_) {
-      CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_, cloudBlendPath_));
-    }
-    lapStart = std::chrono::steady_clock::now();
-    auto particles = clouds::buildParticles(cs, request.camera.position_m);
-    lap("cpu.particles");
-    const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
-    clouds::computeLightOcclusion(particles, toSun, cs.quality.innerCellSize_m);
-    lap("cpu.occlusion");
-    particleCount_ = particles.size();
-    lut::gpu::CloudFrameParams cf{};
-    const glm::mat4 m = clipFromView(request);
-    cf.clipFromView0 = m[0];
-    cf.clipFromView1 = m[1];
-    cf.clipFromView2 = m[2];
-    cf.clipFromView3 = m[3];
-    cf.toSun = glm::vec4(glm::vec3(toSun), 0.9f);
-    cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
-    cf.scatSize = glm::vec4(tables->scattering.size);
-    cf.odSize = glm::vec4(tables->opticalDepth.size);
-    // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out
-    // to the horizon, over a world-aligned coverage grid reaching 4 cut-offs from the camera.
-    const double cut = cs.quality.cutoffDistance_m;
-    const int gridSize = 96;  // 3.3 km texels at normal quality, prefiltered: the haze hides more
-    const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
-    lap("cpu.flat_coverage");
-    cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
-                              float(clouds::kFlatFill));
-    cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
-    cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
-    // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
-    // range the shafts are marched over), 125 m per texel.
-    // (Off: a 1-texel map, no CPU cost; the shafts pass then stores nothing.)
-    const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(
-        request.clouds.light_shafts ? particles : std::vector<lut::gpu::CloudParticle>{}, toSun, request.camera.position_m,
-        request.clouds.light_shafts ? 256 : 1, 125.0);
-    lap("cpu.shadow_map");
-    cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
-    cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
-    cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), request.clouds.light_shafts ? 1.0f : 0.0f,
-                          float(kShaftStrength));
-    const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
-    CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
-    lap("cpu.upload");
-    if (!final_.get() || final_.extent().width != size.width || final_.extent().height != size.height) {
-      final_ = vk::Image();
-      CUMULUS_ASSIGN(final_, vk::Image::create(*ctx_, size, atmosphere::Atmosphere::kFormat, VK_IMAGE_USAGE_STORAGE_BIT));
-    }
   }
   const VkDeviceSize imageBytes = VkDeviceSize(size.width) * size.height * 4 * sizeof(float);
   if (!readback_.get() || readback_.size() < imageBytes) {
     readback_ = vk::Buffer();
     CUMULUS_ASSIGN(readback_, vk::Buffer::create(*ctx_, imageBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, vk::Buffer::Memory::HostVisible));
   }
+  atmosphere_->setFrame(frameParams(request));
+  const bool withClouds = request.clouds.coverage > 0.0;
+  particleCount_ = 0;
+  PhaseClock phases;
+  if (withClouds) CUMULUS_TRY(prepareClouds(request, size, phases));
   Status recorded;
-  lapStart = std::chrono::steady_clock::now();
+  phases.restart();
   CUMULUS_TRY(ctx_->submitAndWait([&](VkCommandBuffer cmd) {
     timer_.reset(cmd);
     atmosphere_->recordSkyView(cmd, &timer_);
     if (withClouds) atmosphere_->recordAerial(cmd, &timer_);
     // A cloud frame computes the sky in its composite; the sky pass draws the clear sky.
-    if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, final_, &timer_);
+    if (withClouds) recorded = cloudPass_->record(cmd, *cloudTextures_, *atmosphere_, target_, &timer_);
     else atmosphere_->recordSky(cmd, target_, &timer_);
     // The readback copy rides in the same submission, into a buffer kept between renders.
-    (withClouds ? final_ : target_).recordCopyTo(cmd, readback_);
+    target_.recordCopyTo(cmd, readback_);
   }));
   CUMULUS_TRY(recorded);
-  lap("wall.device");  // submission to completion: the device passes above, as the host saw them
+  phases.lap("wall.device");  // submission to completion: the device passes above, as the host saw them
   CUMULUS_ASSIGN(out.passes, timer_.results(*ctx_));
   out.image = image::FloatImage(int(size.width), int(size.height));
   std::memcpy(out.image.rgba.data(), readback_.mapped(), out.image.rgba.size() * sizeof(float));
-  lap("cpu.readback");
-  out.passes.insert(out.passes.end(), cpu.begin(), cpu.end());
+  phases.lap("cpu.readback");
+  out.passes.insert(out.passes.end(), phases.phases.begin(), phases.phases.end());
   out.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

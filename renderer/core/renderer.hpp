@@ -18,6 +18,8 @@
 
 namespace cumulus {
 
+struct PhaseClock;  // renderer.cpp
+
 struct RendererOptions {
   vk::ContextOptions vulkan;
   std::string cacheDir;  // empty: BlobCache::resolveDir()
@@ -65,6 +67,9 @@ class Renderer {
 
  private:
   Renderer() = default;
+  // The cloud frame's host work (particles, occlusion, flat-layer coverage, shadow map) and its
+  // upload; each phase is timed on `clock`.
+  Status prepareClouds(const RenderRequest& request, vk::Extent3 size, PhaseClock& phases);
   std::unique_ptr<vk::Context> ctx_;
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;
@@ -74,7 +79,6 @@ class Renderer {
   std::unique_ptr<clouds::CloudPass> cloudPass_;
   clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;
   vk::Buffer readback_;  // host-visible copy of the last output image
-  vk::Image final_;
   size_t particleCount_ = 0;
 
  public:
