@@ -236,6 +236,13 @@ Status CloudPass::uploadTiles(const std::vector<lut::gpu::CloudParticle>& partic
   return {};
 }
 
+void CloudPass::drawParticles(VkCommandBuffer cmd, const vk::Program& program, VkDescriptorSet set) const {
+  if (count_ == 0) return;
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, program.pipeline());
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, program.layout(), 0, 1, &set, 0, nullptr);
+  vkCmdDrawIndirect(cmd, drawBuffer_.get(), 0, 1, sizeof(VkDrawIndirectCommand));  // the particles in view, in order
+}
+
 Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
                                           vk::GpuTimer* timer) {
   const vk::Extent3 e = cloudTarget_.extent();
@@ -249,11 +256,7 @@ Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet p
                                                             {{0.0f, 0.0f, 0.0f, 0.0f}},
                                                             {{0.0f, 0.0f, 0.0f, 1.0f}}};
   layerPass_.begin(cmd, layerFramebuffer_.get(), e, clear);
-  if (count_ > 0) {
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.pipeline());
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, volumeParticles_.layout(), 0, 1, &particleSet, 0, nullptr);
-    vkCmdDrawIndirect(cmd, drawBuffer_.get(), 0, 1, sizeof(VkDrawIndirectCommand));  // the particles in view, in order
-  }
+  drawParticles(cmd, volumeParticles_, particleSet);
   vkCmdEndRenderPass(cmd);
   if (timer) timer->end(cmd);
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
@@ -365,11 +368,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                 VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT);
     // Cleared: transparent (0, 0, 0, 0).
     vk::beginColorRendering(cmd, cloudTarget_, VK_ATTACHMENT_LOAD_OP_CLEAR);
-    if (count_ > 0) {
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.pipeline());
-      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, particles_.layout(), 0, 1, &particleSet, 0, nullptr);
-      vkCmdDrawIndirect(cmd, drawBuffer_.get(), 0, 1, sizeof(VkDrawIndirectCommand));  // the particles in view, in order
-    }
+    drawParticles(cmd, particles_, particleSet);
     vkCmdEndRendering(cmd);
     if (timer) timer->end(cmd);
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,

@@ -63,6 +63,8 @@ class CloudPass {
   explicit CloudPass(vk::Context& ctx) : ctx_(ctx) {}
   Status recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
                                  vk::GpuTimer* timer);
+  // Binds `program` (a particle pipeline) and draws the compacted particles in view.
+  void drawParticles(VkCommandBuffer cmd, const vk::Program& program, VkDescriptorSet set) const;
   Status uploadTiles(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                      vk::Extent3 size);
 
