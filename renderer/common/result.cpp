@@ -9,6 +9,7 @@ const char* toString(ErrorKind kind) {
     case ErrorKind::DeviceLost: return "device lost";
     case ErrorKind::Io: return "i/o error";
     case ErrorKind::Corrupt: return "corrupt data";
+    case ErrorKind::Cancelled: return "cancelled";
     case ErrorKind::Internal: return "internal error";
   }
   return "unknown";

@@ -14,6 +14,7 @@ enum class ErrorKind {
   DeviceLost,        // the Vulkan device failed or a submission timed out
   Io,                // a file could not be read or written
   Corrupt,           // data on disk failed verification
+  Cancelled,         // the caller stopped the work (a cancelled job)
   Internal,          // anything else: a bug or an unexpected driver result
 };
 

@@ -25,7 +25,12 @@ image::ExrPixelType exrPixelType(const OutputRequest& output) {
 Result<std::vector<uint8_t>> encodeOutput(const RenderRequest& request, const image::FloatImage& image,
                                           OutputFormat format) {
   const image::Attributes attrs = outputAttributes(request);
-  if (format == OutputFormat::Exr) return image::encodeExr(image, exrPixelType(request.output), attrs);
+  if (format == OutputFormat::Exr) {
+    const image::ExrEnvmap envmap = request.camera.kind == "cubemap"    ? image::ExrEnvmap::Cube
+                                    : request.camera.kind == "equirect" ? image::ExrEnvmap::LatLong
+                                                                        : image::ExrEnvmap::None;
+    return image::encodeExr(image, exrPixelType(request.output), attrs, envmap);
+  }
   return image::encodePng(image, toneMapSettings(request.output), attrs);
 }
 

@@ -1,10 +1,12 @@
 #include "core/renderer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 
 #include "common/geometry.hpp"
+#include "core/environment.hpp"
 #include "core/version.hpp"
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -46,20 +48,28 @@ Result<const lut::CloudLutTables*> Renderer::cloudLuts(const lut::CloudLutSettin
   return &*cloudLuts_;
 }
 
-atmosphere::gpu::SkyFrameParams Renderer::frameParams(const RenderRequest& request) {
+View Renderer::perspectiveView(const RenderRequest& request) {
   const auto& cam = request.camera;
-  const CameraBasis basis = cameraBasis(cam.heading_deg, cam.pitch_deg, cam.roll_deg);
+  View v;
+  v.basis = cameraBasis(cam.heading_deg, cam.pitch_deg, cam.roll_deg);
+  v.tanHalfY = std::tan(radians(cam.vfov_deg) * 0.5);
+  v.tanHalfX = v.tanHalfY * double(request.output.width) / double(request.output.height);
+  v.width = request.output.width;
+  v.height = request.output.height;
+  return v;
+}
+
+atmosphere::gpu::SkyFrameParams Renderer::frameParams(const RenderRequest& request, const View& view) {
+  const auto& cam = request.camera;
+  const CameraBasis& basis = view.basis;
   const glm::dvec3 sun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
-  const double tanHalfV = std::tan(radians(cam.vfov_deg) * 0.5);
-  const double aspect = double(request.output.width) / double(request.output.height);
   atmosphere::gpu::SkyFrameParams f{};
   f.cameraPosition_m = glm::vec4(glm::vec3(cam.position_m), 1.0f);
   f.cameraForward = glm::vec4(glm::vec3(basis.forward), 0.0f);
   f.cameraRight = glm::vec4(glm::vec3(basis.right), 0.0f);
   f.cameraUp = glm::vec4(glm::vec3(basis.up), 0.0f);
   f.sunDirection = glm::vec4(glm::vec3(sun), 0.0f);
-  f.projection = glm::vec4(float(tanHalfV * aspect), float(tanHalfV), float(request.output.width),
-                           float(request.output.height));
+  f.projection = glm::vec4(float(view.tanHalfX), float(view.tanHalfY), float(view.width), float(view.height));
   f.aerial = glm::vec4(32000.0f, 0.0f, 0.0f, 0.0f);  // 32 km of aerial perspective, 1 km per slice
   return f;
 }
@@ -92,10 +102,9 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
 constexpr double kShaftStrength = 0.8;
 
 // Depth only clips.
-glm::mat4 Renderer::clipFromView(const RenderRequest& r) {
-  const CameraBasis b = cameraBasis(r.camera.heading_deg, r.camera.pitch_deg, r.camera.roll_deg);
-  const glm::dmat4 view = glm::lookAtRH(glm::dvec3(0.0), b.forward, b.up);
-  glm::dmat4 proj = glm::perspectiveRH_ZO(radians(r.camera.vfov_deg), double(r.output.width) / r.output.height, 1.0, 1e6);
+glm::mat4 Renderer::clipFromView(const View& v) {
+  const glm::dmat4 view = glm::lookAtRH(glm::dvec3(0.0), v.basis.forward, v.basis.up);
+  glm::dmat4 proj = glm::perspectiveRH_ZO(2.0 * std::atan(v.tanHalfY), v.tanHalfX / v.tanHalfY, 1.0, 1e6);
   proj[1][1] *= -1.0;
   return glm::mat4(proj * view);
 }
@@ -112,7 +121,7 @@ struct PhaseClock {
   }
 };
 
-Status Renderer::prepareClouds(const RenderRequest& request, vk::Extent3 size, PhaseClock& phases) {
+Status Renderer::prepareClouds(const RenderRequest& request, const View& view, PhaseClock& phases) {
   CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
   CUMULUS_ASSIGN(const lut::CloudLutTables* tables, cloudLuts(nullptr));
   // Re-upload when the tables in memory are not those the textures hold (cloudLuts() with other
@@ -134,7 +143,7 @@ Status Renderer::prepareClouds(const RenderRequest& request, vk::Extent3 size, P
   phases.lap("cpu.occlusion");
   particleCount_ = particles.size();
   lut::gpu::CloudFrameParams cf{};
-  const glm::mat4 m = clipFromView(request);
+  const glm::mat4 m = clipFromView(view);
   cf.clipFromView0 = m[0];
   cf.clipFromView1 = m[1];
   cf.clipFromView2 = m[2];
@@ -164,16 +173,79 @@ Status Renderer::prepareClouds(const RenderRequest& request, vk::Extent3 size, P
   cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
   const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
+  const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
   CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
   phases.lap("cpu.upload");
   return {};
 }
 
-Result<RenderOutput> Renderer::render(const RenderRequest& request) {
+int Renderer::renderSteps(const RenderRequest& request) {
+  return request.camera.kind == "perspective" ? 1 : env::kFaceCount;
+}
+
+namespace {
+// Adds a step's timings to the render's: device passes and host phases summed by name, in the
+// order they first appear.
+void accumulate(RenderOutput& total, const RenderOutput& step) {
+  for (const auto& p : step.passes) {
+    auto it = std::find_if(total.passes.begin(), total.passes.end(), [&](const vk::PassTime& t) { return t.name == p.name; });
+    if (it == total.passes.end()) total.passes.push_back(p);
+    else it->ms += p.ms;
+  }
+  if (step.precompute.computed || step.precompute.loadedFromCache) total.precompute = step.precompute;
+}
+}  // namespace
+
+Result<RenderOutput> Renderer::renderCubeStrip(const RenderRequest& request, int faceSize, const StepHook& hook) {
+  RenderOutput out;
+  out.image = image::FloatImage(faceSize, env::kFaceCount * faceSize);
+  const glm::dmat3 worldFromEnv = env::worldFromEnv(request.camera.heading_deg);
+  // A face's pixel centres run from one cube edge to the other (OpenEXR's layout), so the
+  // image's half-extent is half a pixel beyond the edge: tan = 1 + 1 / (N - 1).
+  const double tanHalf = faceSize > 1 ? double(faceSize) / double(faceSize - 1) : 1.0;
+  for (int f = 0; f < env::kFaceCount; ++f) {
+    const env::FaceFrame frame = env::faceFrame(env::Face(f));
+    View view;
+    view.basis = {worldFromEnv * frame.forward, worldFromEnv * frame.right, worldFromEnv * frame.up};
+    view.tanHalfX = view.tanHalfY = tanHalf;
+    view.width = view.height = faceSize;
+    auto face = renderView(request, view);
+    if (!face) return face.error().withContext(std::string("cube face ") + env::toString(env::Face(f)));
+    std::copy(face->image.rgba.begin(), face->image.rgba.end(),
+              out.image.rgba.begin() + ptrdiff_t(f) * faceSize * faceSize * 4);
+    accumulate(out, *face);
+    if (hook && !hook(f + 1, env::kFaceCount) && f + 1 < env::kFaceCount)
+      return makeError(ErrorKind::Cancelled, "cancelled after " + std::to_string(f + 1) + " of 6 cube faces");
+  }
+  return out;
+}
+
+Result<RenderOutput> Renderer::render(const RenderRequest& request, const StepHook& hook) {
+  const auto start = std::chrono::steady_clock::now();
+  Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
+  if (request.camera.kind == "cubemap") {
+    out = renderCubeStrip(request, request.output.width, hook);
+  } else if (request.camera.kind == "equirect") {
+    out = renderCubeStrip(request, env::panoramaFaceSize(request.output.width), hook);
+    if (out) {
+      const auto resampleStart = std::chrono::steady_clock::now();
+      out->image = env::resampleLatLong(out->image, request.output.width, request.output.height);
+      out->passes.push_back({"cpu.resample", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                                                        resampleStart).count()});
+    }
+  } else {
+    out = renderView(request, perspectiveView(request));
+    if (out && hook) hook(1, 1);
+  }
+  if (out) out->wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+Result<RenderOutput> Renderer::renderView(const RenderRequest& request, const View& view) {
   const auto start = std::chrono::steady_clock::now();
   RenderOutput out;
   CUMULUS_ASSIGN(out.precompute, atmosphere_->prepare(atmosphere::toGpu(request.atmosphere), cache()));
-  const vk::Extent3 size{uint32_t(request.output.width), uint32_t(request.output.height), 1};
+  const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
   // One output image: the sky pass draws into it (clear sky), or the cloud composite writes it.
   if (!target_.get() || target_.extent().width != size.width || target_.extent().height != size.height) {
     target_ = vk::Image();
@@ -185,11 +257,11 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request) {
     readback_ = vk::Buffer();
     CUMULUS_ASSIGN(readback_, vk::Buffer::create(*ctx_, imageBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, vk::Buffer::Memory::HostVisible));
   }
-  atmosphere_->setFrame(frameParams(request));
+  atmosphere_->setFrame(frameParams(request, view));
   const bool withClouds = request.clouds.coverage > 0.0;
   particleCount_ = 0;
   PhaseClock phases;
-  if (withClouds) CUMULUS_TRY(prepareClouds(request, size, phases));
+  if (withClouds) CUMULUS_TRY(prepareClouds(request, view, phases));
   Status recorded;
   phases.restart();
   CUMULUS_TRY(ctx_->submitAndWait([&](VkCommandBuffer cmd) {

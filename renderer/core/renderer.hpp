@@ -1,12 +1,14 @@
 #pragma once
 // The renderer facade: owns the Vulkan context and every pass, turns a RenderRequest into a
 // linear HDR image. Not thread-safe: one thread (the render worker) owns a Renderer.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "atmosphere/atmosphere.hpp"
 #include "common/blob_cache.hpp"
+#include "common/geometry.hpp"
 #include "core/request.hpp"
 #include "image/image.hpp"
 #include "clouds/cloud_pass.hpp"
@@ -37,11 +39,33 @@ struct RenderOutput {
   double wall_ms = 0.0;
 };
 
+// What one rendered frame looks at: the camera's orientation (right = forward x up) and the
+// tangents of its image's half-extents, at width x height pixels.
+struct View {
+  CameraBasis basis;
+  double tanHalfX = 1.0, tanHalfY = 1.0;
+  int width = 1, height = 1;
+};
+
+// Called on the rendering thread after each step of a render (a frame, or one cube face) with
+// the steps done and the total. Returning false cancels the steps left (the render then fails with
+// ErrorKind::Cancelled). The hook may itself render other requests with the same Renderer: a
+// render keeps its own state between steps, so long work can interleave with short frames.
+using StepHook = std::function<bool(int done, int total)>;
+
 class Renderer {
  public:
   static Result<std::unique_ptr<Renderer>> create(const RendererOptions& options);
 
-  Result<RenderOutput> render(const RenderRequest& request);
+  // The image camera.kind asks for: a perspective frame, a cube map (6 faces in OpenEXR's
+  // vertical strip) or a latitude-longitude panorama resampled from a cube map (core/environment).
+  Result<RenderOutput> render(const RenderRequest& request, const StepHook& hook = {});
+  // Steps render() takes: 1 for a perspective frame, 6 for a cube map or panorama.
+  static int renderSteps(const RenderRequest& request);
+  // One frame of `view` from the request's camera position, sun, atmosphere and clouds.
+  Result<RenderOutput> renderView(const RenderRequest& request, const View& view);
+  // The request's perspective camera.
+  static View perspectiveView(const RenderRequest& request);
   // Fills the cache (and memory) with the precomputed tables of `settings`.
   Result<atmosphere::PrecomputeReport> precompute(const atmosphere::AtmosphereSettings& settings);
 
@@ -59,9 +83,13 @@ class Renderer {
   const BlobCache* cache() const { return cache_ ? &*cache_ : nullptr; }
 
   // The per-frame parameters of the sky passes for a request.
-  static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request);
+  static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request, const View& view);
+  static atmosphere::gpu::SkyFrameParams frameParams(const RenderRequest& request) {
+    return frameParams(request, perspectiveView(request));
+  }
   // Camera-relative view-projection of the particle pass (Vulkan clip space: y down, depth 0..1).
-  static glm::mat4 clipFromView(const RenderRequest& request);
+  static glm::mat4 clipFromView(const View& view);
+  static glm::mat4 clipFromView(const RenderRequest& request) { return clipFromView(perspectiveView(request)); }
   // The cloud field settings of a request.
   static Result<clouds::CloudSettings> cloudSettings(const RenderRequest& request);
 
@@ -69,7 +97,9 @@ class Renderer {
   Renderer() = default;
   // The cloud frame's host work (particles, occlusion, flat-layer coverage, shadow map) and its
   // upload; each phase is timed on `clock`.
-  Status prepareClouds(const RenderRequest& request, vk::Extent3 size, PhaseClock& phases);
+  Status prepareClouds(const RenderRequest& request, const View& view, PhaseClock& phases);
+  // The six faces of a cube map of `faceSize` pixels, in OpenEXR's strip.
+  Result<RenderOutput> renderCubeStrip(const RenderRequest& request, int faceSize, const StepHook& hook);
   std::unique_ptr<vk::Context> ctx_;
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;

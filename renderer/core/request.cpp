@@ -101,8 +101,14 @@ FieldSpec vec3(std::string name, std::string description, double lo, double hi, 
 
 std::vector<SectionSpec> buildSchema() {
   std::vector<SectionSpec> s;
-  s.push_back({"camera", "Perspective camera. World frame: Y up, north = -Z, east = +X, ground at y = 0 below the origin.",
+  s.push_back({"camera", "Camera. World frame: Y up, north = -Z, east = +X, ground at y = 0 below the origin.",
                {
+                   choice("kind",
+                          "'perspective'; 'cubemap' (six 90-degree faces stacked +X,-X,+Y,-Y,+Z,-Z as OpenEXR's cube "
+                          "map: output.width is the face size, the height 6 x width); 'equirect' (2:1 latitude-"
+                          "longitude panorama, height = width / 2). Environment maps face heading_deg with their +Z "
+                          "axis (+Y up, +X to the left) and ignore pitch_deg, roll_deg and vfov_deg.",
+                          {"perspective", "cubemap", "equirect"}, REF(camera.kind)),
                    vec3("position_m", "Camera position in metres; y is the height above the ground at the origin.", -1e6,
                         1e6, REF(camera.position_m)),
                    num("heading_deg", "View direction, degrees clockwise from north.", -360.0, 360.0, REF(camera.heading_deg)),
@@ -244,6 +250,36 @@ std::string check(const FieldSpec& f, const json& v) {
   return rule;
 }
 
+// An environment map's height follows from its width: set here when the request leaves it out,
+// an error when it gives another.
+void deriveEnvironmentSize(RenderRequest& r, bool heightGiven, std::vector<FieldError>& errors) {
+  const std::string& kind = r.camera.kind;
+  if (kind == "perspective") return;
+  int height = 0;
+  if (kind == "cubemap") {
+    constexpr int kMaxFace = 16384 / 6;
+    if (r.output.width > kMaxFace) {
+      errors.push_back({"output.width", "must be at most " + std::to_string(kMaxFace) +
+                                            " for a cube map (the face size; the image is 6 faces tall)"});
+      return;
+    }
+    height = 6 * r.output.width;
+  } else {
+    if (r.output.width % 2 != 0 || r.output.width < 4) {
+      errors.push_back({"output.width", "must be an even number >= 4 for an equirect panorama (height = width / 2)"});
+      return;
+    }
+    height = r.output.width / 2;
+  }
+  if (heightGiven && r.output.height != height) {
+    errors.push_back({"output.height", "must be " + std::to_string(height) + " for camera.kind \"" + kind + "\" (" +
+                                           (kind == "cubemap" ? "6 x" : "1/2 x") +
+                                           " output.width), or left out"});
+    return;
+  }
+  r.output.height = height;
+}
+
 // Rules that involve more than one field.
 void crossChecks(const RenderRequest& r, std::vector<FieldError>& errors) {
   const auto& a = r.atmosphere;
@@ -335,6 +371,8 @@ ParseOutcome parseRequest(const json& body) {
     }
   }
   if (out.errors.empty()) {
+    const bool heightGiven = body.contains("output") && body["output"].contains("height");
+    deriveEnvironmentSize(out.request, heightGiven, out.errors);
     crossChecks(out.request, out.errors);
     weatherMapCheck(out.request, out.errors);
   }

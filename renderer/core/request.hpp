@@ -15,6 +15,11 @@
 namespace cumulus {
 
 struct CameraRequest {
+  // "perspective"; "cubemap": six 90-degree faces in OpenEXR's cube layout (output.width = face
+  // size, height 6 x width); "equirect": a 2:1 latitude-longitude panorama. The two environment
+  // maps use position_m and heading_deg (the direction of their +Z axis) and ignore pitch, roll
+  // and vfov; see core/environment.hpp for their frame.
+  std::string kind = "perspective";
   glm::dvec3 position_m{0.0, 2.0, 0.0};  // world frame: Y up, north -Z, east +X
   double heading_deg = 0.0;              // clockwise from north
   double pitch_deg = 10.0;               // up from the horizon

@@ -7,6 +7,7 @@
 #include <ImfInputFile.h>
 #include <ImfName.h>
 #include <ImfOutputFile.h>
+#include <ImfEnvmapAttribute.h>
 #include <ImfStringAttribute.h>
 #include <ImfThreading.h>
 
@@ -77,7 +78,7 @@ class MemoryIStream final : public Imf::IStream {
 // names would either be rejected by OpenEXR with a type error or, worse, be accepted and change
 // how readers interpret the file ("type" = "deepscanline").
 bool isReservedAttributeName(const std::string& name) {
-  static const char* const kReserved[] = {"type", "name", "version", "chunkCount", "tiles", "maxSamplesPerPixel"};
+  static const char* const kReserved[] = {"type", "name", "version", "chunkCount", "tiles", "maxSamplesPerPixel", "envmap"};
   return std::any_of(std::begin(kReserved), std::end(kReserved), [&](const char* r) { return name == r; });
 }
 
@@ -108,8 +109,15 @@ const char* toString(ExrPixelType type) {
   return "unknown";
 }
 
-Result<std::vector<uint8_t>> encodeExr(const FloatImage& image, ExrPixelType type, const Attributes& attributes) {
+Result<std::vector<uint8_t>> encodeExr(const FloatImage& image, ExrPixelType type, const Attributes& attributes,
+                                       ExrEnvmap envmap) {
   CUMULUS_TRY(validate(image));
+  if (envmap == ExrEnvmap::Cube && image.height != 6 * image.width)
+    return makeError(ErrorKind::InvalidArgument, "a cube map EXR must be w x 6w, not " + std::to_string(image.width) +
+                                                     "x" + std::to_string(image.height));
+  if (envmap == ExrEnvmap::LatLong && image.width != 2 * image.height)
+    return makeError(ErrorKind::InvalidArgument, "a latitude-longitude EXR must be 2h x h, not " +
+                                                     std::to_string(image.width) + "x" + std::to_string(image.height));
   if (image.empty())
     return makeError(ErrorKind::InvalidArgument, "cannot encode an empty image as EXR (OpenEXR needs >= 1 pixel)");
   if (image.width > kMaxExrSide_px || image.height > kMaxExrSide_px)
@@ -140,6 +148,8 @@ Result<std::vector<uint8_t>> encodeExr(const FloatImage& image, ExrPixelType typ
         return makeError(ErrorKind::InvalidArgument, "EXR attribute name '" + key + "' is reserved by OpenEXR");
       header.insert(key, Imf::StringAttribute(value));
     }
+    if (envmap != ExrEnvmap::None)
+      header.insert("envmap", Imf::EnvmapAttribute(envmap == ExrEnvmap::Cube ? Imf::ENVMAP_CUBE : Imf::ENVMAP_LATLONG));
 
     const Imf::PixelType fileType = toImf(type);
     const char* const kChannels[4] = {"R", "G", "B", "A"};
@@ -191,9 +201,10 @@ Status writeExr(const std::filesystem::path& path, const FloatImage& image, ExrP
   return {};
 }
 
-Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attributesOut) {
+Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attributesOut, ExrEnvmap* envmapOut) {
   FloatImage image;
   Attributes attributes;
+  ExrEnvmap envmap = ExrEnvmap::None;
   installOpenExrLimits();
   try {
     MemoryIStream stream(bytes.data(), bytes.size());
@@ -242,6 +253,8 @@ Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attr
       if (const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute()))
         attributes[it.name()] = s->value();
     }
+    if (const auto* e = header.findTypedAttribute<Imf::EnvmapAttribute>("envmap"))
+      envmap = e->value() == Imf::ENVMAP_CUBE ? ExrEnvmap::Cube : ExrEnvmap::LatLong;
   } catch (const std::bad_alloc&) {
     return makeError(ErrorKind::Internal, "out of memory decoding EXR");
   } catch (const std::exception& e) {
@@ -250,6 +263,7 @@ Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attr
     return makeError(ErrorKind::Corrupt, "decoding EXR: unknown exception");
   }
   if (attributesOut != nullptr) *attributesOut = std::move(attributes);
+  if (envmapOut != nullptr) *envmapOut = envmap;
   return image;
 }
 

@@ -11,6 +11,8 @@
 namespace cumulus::image {
 
 enum class ExrPixelType { Half, Float };
+// OpenEXR's "envmap" header attribute (Imf::EnvmapAttribute): marks an environment map's layout.
+enum class ExrEnvmap { None, LatLong, Cube };
 
 // Largest width or height either direction accepts. OpenEXR sizes its line-offset table and
 // decompression buffers from the header before a single pixel is read, so without a per-side cap
@@ -27,7 +29,10 @@ const char* toString(ExrPixelType type);
 // dataWindow, type, chunkCount, ...) -> InvalidArgument.
 // Half: values beyond +-65504 become +-infinity, as in any half EXR. Empty images and sides above
 // kMaxExrSide_px -> InvalidArgument.
-Result<std::vector<uint8_t>> encodeExr(const FloatImage& image, ExrPixelType type, const Attributes& attributes);
+// `envmap` other than None adds the "envmap" attribute (a cube map must be w x 6w, a
+// latitude-longitude map 2h x h, else InvalidArgument).
+Result<std::vector<uint8_t>> encodeExr(const FloatImage& image, ExrPixelType type, const Attributes& attributes,
+                                       ExrEnvmap envmap = ExrEnvmap::None);
 
 // encodeExr, then writeFileAtomic: a reader never sees a partial file.
 Status writeExr(const std::filesystem::path& path, const FloatImage& image, ExrPixelType type,
@@ -39,7 +44,9 @@ Status writeExr(const std::filesystem::path& path, const FloatImage& image, ExrP
 // other types are skipped); *attributesOut is left untouched on error.
 // Malformed, truncated or unreadable input (deep files included) -> Corrupt; a readable EXR this
 // type cannot hold (no R, G or B channel, subsampled channels) -> Unsupported.
-Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attributesOut = nullptr);
+// *envmapOut, when given, receives the file's "envmap" attribute (None without one).
+Result<FloatImage> decodeExr(const std::vector<uint8_t>& bytes, Attributes* attributesOut = nullptr,
+                             ExrEnvmap* envmapOut = nullptr);
 Result<FloatImage> readExr(const std::filesystem::path& path, Attributes* attributesOut = nullptr);
 
 }  // namespace cumulus::image

@@ -1,0 +1,119 @@
+#include "core/environment.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/parallel.hpp"
+
+namespace cumulus::env {
+
+const char* toString(Face face) {
+  switch (face) {
+    case Face::PosX: return "+X";
+    case Face::NegX: return "-X";
+    case Face::PosY: return "+Y";
+    case Face::NegY: return "-Y";
+    case Face::PosZ: return "+Z";
+    case Face::NegZ: return "-Z";
+  }
+  return "?";
+}
+
+// Read off OpenEXR's layout (ImfEnvmap.h's diagram; tested against Imf::CubeMap::direction).
+FaceFrame faceFrame(Face face) {
+  const glm::dvec3 X{1, 0, 0}, Y{0, 1, 0}, Z{0, 0, 1};
+  switch (face) {
+    case Face::PosX: return {X, Z, Y};
+    case Face::NegX: return {-X, -Z, Y};
+    case Face::PosY: return {Y, X, Z};
+    case Face::NegY: return {-Y, X, -Z};
+    case Face::PosZ: return {Z, -X, Y};
+    case Face::NegZ: return {-Z, X, Y};
+  }
+  return {Z, -X, Y};
+}
+
+namespace {
+double edgeCentred(double i, int size) { return size > 1 ? 2.0 * i / double(size - 1) - 1.0 : 0.0; }
+}  // namespace
+
+glm::dvec3 faceDirection(Face face, double col, double row, int size) {
+  const FaceFrame f = faceFrame(face);
+  return f.forward + f.right * edgeCentred(col, size) - f.up * edgeCentred(row, size);
+}
+
+FacePosition facePosition(const glm::dvec3& d, int size) {
+  const glm::dvec3 a = glm::abs(d);
+  Face face;
+  // Ties (directions on a cube edge) go to the first face in X, Y, Z order; both faces hold the
+  // edge's pixels, so either gives the same sample.
+  if (a.x >= a.y && a.x >= a.z) face = d.x >= 0.0 ? Face::PosX : Face::NegX;
+  else if (a.y >= a.z) face = d.y >= 0.0 ? Face::PosY : Face::NegY;
+  else face = d.z >= 0.0 ? Face::PosZ : Face::NegZ;
+  const FaceFrame f = faceFrame(face);
+  const double depth = glm::dot(d, f.forward);
+  const double sCol = glm::dot(d, f.right) / depth, sRow = -glm::dot(d, f.up) / depth;
+  const double scale = 0.5 * double(std::max(size - 1, 0));
+  return {face, (sCol + 1.0) * scale, (sRow + 1.0) * scale};
+}
+
+glm::dvec3 latLongDirection(double x, double y, int width, int height) {
+  const double latitude = height > 1 ? -kPi * (y / double(height - 1) - 0.5) : 0.0;
+  const double longitude = width > 1 ? -2.0 * kPi * (x / double(width - 1) - 0.5) : 0.0;
+  return {std::sin(longitude) * std::cos(latitude), std::sin(latitude), std::cos(longitude) * std::cos(latitude)};
+}
+
+glm::dvec2 latLongPosition(const glm::dvec3& d, int width, int height) {
+  const double horizontal = std::hypot(d.x, d.z);
+  const double latitude = std::atan2(d.y, horizontal);
+  const double longitude = horizontal > 0.0 ? std::atan2(d.x, d.z) : 0.0;
+  return {(longitude / (-2.0 * kPi) + 0.5) * double(width - 1), (latitude / -kPi + 0.5) * double(height - 1)};
+}
+
+glm::dmat3 worldFromEnv(double heading_deg) {
+  const glm::dvec3 forward = directionFromAzimuthElevation(heading_deg, 0.0);
+  const double h = radians(heading_deg);
+  const glm::dvec3 right{std::cos(h), 0.0, std::sin(h)};
+  return glm::dmat3(-right, glm::dvec3(0.0, 1.0, 0.0), forward);  // columns: env X, Y, Z
+}
+
+glm::vec4 sampleCube(const image::FloatImage& strip, const glm::dvec3& direction) {
+  const int size = strip.width;
+  const FacePosition p = facePosition(direction, size);
+  // Clamped to the face: its border pixels lie on the cube's edges, so nothing lies beyond them.
+  const double maxPos = double(size - 1);
+  const double col = std::clamp(p.col, 0.0, maxPos), row = std::clamp(p.row, 0.0, maxPos);
+  const int c0 = std::min(int(col), size - 1), r0 = std::min(int(row), size - 1);
+  const int c1 = std::min(c0 + 1, size - 1), r1 = std::min(r0 + 1, size - 1);
+  const float fc = float(col - c0), fr = float(row - r0);
+  const int y0 = int(p.face) * size;
+  auto at = [&](int c, int r) {
+    const float* v = strip.pixel(c, y0 + r);
+    return glm::vec4(v[0], v[1], v[2], v[3]);
+  };
+  const glm::vec4 top = at(c0, r0) * (1.0f - fc) + at(c1, r0) * fc;
+  const glm::vec4 bottom = at(c0, r1) * (1.0f - fc) + at(c1, r1) * fc;
+  return top * (1.0f - fr) + bottom * fr;
+}
+
+int panoramaFaceSize(int width) {
+  // Face centre pitch 2 / (N - 1) rad against the panorama's 2 pi / (width - 1).
+  return std::max(2, int(std::ceil(double(width - 1) / kPi)) + 1);
+}
+
+image::FloatImage resampleLatLong(const image::FloatImage& strip, int width, int height) {
+  image::FloatImage out(width, height);
+  constexpr double kTap[2] = {-0.25, 0.25};
+  parallelFor(height, [&](int y) {
+    for (int x = 0; x < width; ++x) {
+      glm::vec4 sum(0.0f);
+      for (double ty : kTap)
+        for (double tx : kTap) sum += sampleCube(strip, latLongDirection(x + tx, y + ty, width, height));
+      float* o = out.pixel(x, y);
+      for (int c = 0; c < 4; ++c) o[c] = sum[c] * 0.25f;
+    }
+  });
+  return out;
+}
+
+}  // namespace cumulus::env
