@@ -23,6 +23,8 @@ endfunction()
 cumulus_add_test(cumulus_common_test SOURCES common_test.cpp LIBS cumulus_common LABELS unit)
 cumulus_add_test(cumulus_image_test SOURCES image_test.cpp LIBS cumulus_image LABELS unit)
 cumulus_add_test(cumulus_request_test SOURCES request_test.cpp LIBS cumulus_renderer LABELS unit)
+# OpenEXR's own Imf::CubeMap / Imf::LatLongMap are the reference for the environment layouts.
+cumulus_add_test(cumulus_environment_test SOURCES environment_test.cpp LIBS cumulus_renderer OpenEXR::OpenEXR LABELS unit)
 cumulus_add_test(cumulus_atmosphere_math_test SOURCES atmosphere_math_test.cpp LIBS cumulus_atmosphere LABELS unit)
 cumulus_add_test(cumulus_vk_test SOURCES vk_test.cpp gpu_fixture.cpp LIBS cumulus_vk LABELS gpu)
 cumulus_add_test(cumulus_atmosphere_gpu_test SOURCES atmosphere_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_atmosphere LABELS gpu)
