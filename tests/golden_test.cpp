@@ -10,6 +10,8 @@
 #include "common/base64.hpp"
 #include "common/files.hpp"
 #include "image/png.hpp"
+#include "core/environment.hpp"
+#include "core/output.hpp"
 #include "core/renderer.hpp"
 #include "gpu_fixture.hpp"
 #include "image/exr.hpp"
@@ -466,6 +468,166 @@ TEST(GoldenClouds, CumulusLayer) {
     const image::FloatImage again = render(req);
     EXPECT_EQ(std::memcmp(again.rgba.data(), img.rgba.data(), img.rgba.size() * sizeof(float)), 0);
   }
+}
+
+
+// ---- environment maps (camera.kind cubemap and equirect)
+
+// Relative difference of two pixels' luminance.
+double relativeDifference(const glm::dvec3& a, const glm::dvec3& b) {
+  const double la = luminance(a), lb = luminance(b);
+  return std::abs(la - lb) / std::max(0.5 * (la + lb), 1e-6);
+}
+
+struct SeamStats {
+  double acrossSeams = 0.0;  // mean relative difference of the pixel pairs a seam separates
+  double alongside = 0.0;    // the same for neighbouring pairs that no seam separates
+  int seamPairs = 0;
+};
+
+// A cube strip's seams: every border pixel of a face lies on a cube edge, in the same direction
+// as a border pixel of the adjacent face, so the two should agree; compare their difference with
+// the difference between each border pixel and its inward neighbour.
+SeamStats cubeSeams(const image::FloatImage& strip) {
+  const int n = strip.width;
+  SeamStats s;
+  int alongsidePairs = 0;
+  for (int f = 0; f < env::kFaceCount; ++f)
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) {
+        if (c != 0 && c != n - 1 && r != 0 && r != n - 1) continue;
+        const glm::dvec3 d = env::faceDirection(env::Face(f), c, r, n);
+        const glm::dvec3 here = at(strip, c, f * n + r);
+        for (int g = 0; g < env::kFaceCount; ++g) {
+          if (g == f) continue;
+          const env::FaceFrame fr = env::faceFrame(env::Face(g));
+          const double depth = glm::dot(d, fr.forward);
+          if (depth <= 0.0) continue;
+          const double sc = glm::dot(d, fr.right) / depth, sr = -glm::dot(d, fr.up) / depth;
+          if (std::abs(sc) > 1.0 + 1e-9 || std::abs(sr) > 1.0 + 1e-9) continue;
+          const int gc = int(std::lround((sc + 1.0) * 0.5 * (n - 1))), gr = int(std::lround((sr + 1.0) * 0.5 * (n - 1)));
+          s.acrossSeams += relativeDifference(here, at(strip, gc, g * n + gr));
+          ++s.seamPairs;
+        }
+        const int ic = c == 0 ? 1 : c == n - 1 ? n - 2 : c, ir = r == 0 ? 1 : r == n - 1 ? n - 2 : r;
+        s.alongside += relativeDifference(here, at(strip, ic, f * n + ir));
+        ++alongsidePairs;
+      }
+  s.acrossSeams /= std::max(s.seamPairs, 1);
+  s.alongside /= std::max(alongsidePairs, 1);
+  return s;
+}
+
+// A panorama's seams: horizontally or vertically adjacent pixels whose centres fall on different
+// cube faces, against adjacent pairs on one face in the same rows.
+SeamStats panoramaSeams(const image::FloatImage& pano, int faceSize) {
+  SeamStats s;
+  int alongsidePairs = 0;
+  auto faceOf = [&](int x, int y) { return env::facePosition(env::latLongDirection(x, y, pano.width, pano.height), faceSize).face; };
+  for (int y = 1; y + 1 < pano.height; ++y)
+    for (int x = 0; x + 1 < pano.width; ++x)
+      for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+        const double diff = relativeDifference(at(pano, x, y), at(pano, x + dx, y + dy));
+        if (faceOf(x, y) != faceOf(x + dx, y + dy)) {
+          s.acrossSeams += diff;
+          ++s.seamPairs;
+        } else {
+          s.alongside += diff;
+          ++alongsidePairs;
+        }
+      }
+  s.acrossSeams /= std::max(s.seamPairs, 1);
+  s.alongside /= std::max(alongsidePairs, 1);
+  return s;
+}
+
+// Means of k x k pixel blocks (sides divisible by k).
+image::FloatImage blockMean(const image::FloatImage& img, int k) {
+  image::FloatImage out(img.width / k, img.height / k);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 4; ++c) out.pixel(x / k, y / k)[c] += img.pixel(x, y)[c] / float(k * k);
+  return out;
+}
+
+RenderRequest environmentScene(const std::string& kind, int width) {
+  RenderRequest req = loadScene("default");
+  req.camera.kind = kind;
+  req.output.width = width;
+  req.output.height = kind == "cubemap" ? 6 * width : width / 2;
+  return req;
+}
+
+TEST(GoldenEnvironment, CubeMapOfTheDefaultScene) {
+  const RenderRequest req = environmentScene("cubemap", 64);
+  const image::FloatImage strip = render(req);
+  ASSERT_EQ(strip.width, 64);
+  ASSERT_EQ(strip.height, 384);
+  checkGolden("cubemap_default", strip);
+  const SeamStats seams = cubeSeams(strip);
+  std::printf("cube map seams: %d edge pairs differ by %.4f on average, neighbours inside a face by %.4f\n",
+              seams.seamPairs, seams.acrossSeams, seams.alongside);
+  EXPECT_EQ(seams.seamPairs, 12 * 64 * 2);  // 12 edges, each pixel paired both ways
+  // The faces' clouds are drawn at half resolution on grids that do not line up across an edge,
+  // so the two pixels of one direction differ by a little interpolation error: measured 0.53 of
+  // the neighbour difference at 64-pixel faces, 0.2 at 256 (a face turned or mirrored: > 1).
+  EXPECT_LT(seams.acrossSeams, 0.75 * seams.alongside);
+  auto file = encodeOutput(req, strip, OutputFormat::Exr);
+  ASSERT_TRUE(file.ok());
+  image::ExrEnvmap envmap = image::ExrEnvmap::None;
+  ASSERT_TRUE(image::decodeExr(*file, nullptr, &envmap).ok());
+  EXPECT_EQ(envmap, image::ExrEnvmap::Cube);
+}
+
+TEST(GoldenEnvironment, PanoramaOfTheDefaultScene) {
+  const RenderRequest req = environmentScene("equirect", 256);
+  const image::FloatImage pano = render(req);
+  ASSERT_EQ(pano.width, 256);
+  ASSERT_EQ(pano.height, 128);
+  checkGolden("equirect_default", pano);
+  const SeamStats seams = panoramaSeams(pano, env::panoramaFaceSize(256));
+  std::printf("panorama seams: %d pairs across face borders differ by %.4f on average, others by %.4f\n",
+              seams.seamPairs, seams.acrossSeams, seams.alongside);
+  EXPECT_GT(seams.seamPairs, 500);
+  EXPECT_LT(seams.acrossSeams, 1.5 * seams.alongside);
+  auto file = encodeOutput(req, pano, OutputFormat::Exr);
+  ASSERT_TRUE(file.ok());
+  image::ExrEnvmap envmap = image::ExrEnvmap::None;
+  ASSERT_TRUE(image::decodeExr(*file, nullptr, &envmap).ok());
+  EXPECT_EQ(envmap, image::ExrEnvmap::LatLong);
+}
+
+// OpenEXR's own tool reads both layouts as we mean them: exrenvmap turns our panorama into a cube
+// map, which must match the cube map we render of the same scene (a face turned, flipped or out of
+// order would differ by the sky-to-cloud contrast, tens of per cent).
+TEST(GoldenEnvironment, OpenExrsEnvmapToolAgreesWithOurCubeMap) {
+  if (std::system("command -v exrenvmap > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "exrenvmap (Debian package openexr) is not installed";
+  const std::filesystem::path out(CUMULUS_TEST_OUT_DIR);
+  std::filesystem::create_directories(out);
+  const RenderRequest pano = environmentScene("equirect", 512);
+  const RenderRequest cube = environmentScene("cubemap", 64);
+  for (const auto* r : {&pano, &cube}) {
+    auto file = encodeOutput(*r, render(*r), OutputFormat::Exr);
+    ASSERT_TRUE(file.ok());
+    ASSERT_TRUE(writeFileAtomic(out / (r->camera.kind + ".exr"), *file).ok());
+  }
+  const std::string cmd = "exrenvmap -c -w 64 '" + (out / "equirect.exr").string() + "' '" +
+                          (out / "equirect_to_cube.exr").string() + "' > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto converted = image::readExr(out / "equirect_to_cube.exr");
+  auto ours = image::readExr(out / "cubemap.exr");
+  ASSERT_TRUE(converted.ok() && ours.ok());
+  // exrenvmap blurs the panorama's small clouds; ours renders the faces directly, so they are
+  // compared in 8 x 8 pixel block means: the large-scale layout (sky, horizon, ground, the sun's
+  // side) is what a wrong face order, turn or mirror changes.
+  auto m = image::compare(blockMean(clamped(*converted), 8), blockMean(clamped(*ours), 8));
+  ASSERT_TRUE(m.ok()) << m.error().message;
+  std::printf("exrenvmap's cube of our panorama vs our cube map, 8x8 block means: relative RMSE %.3g\n",
+              m->relativeRmse);
+  // Measured 0.044; the same with one face mirrored: 0.11.
+  constexpr double kTwoResamplingsRelativeRmse = 0.07;
+  EXPECT_LT(m->relativeRmse, kTwoResamplingsRelativeRmse);
 }
 
 }  // namespace

@@ -200,19 +200,26 @@ Result<RenderOutput> Renderer::renderCubeStrip(const RenderRequest& request, int
   RenderOutput out;
   out.image = image::FloatImage(faceSize, env::kFaceCount * faceSize);
   const glm::dmat3 worldFromEnv = env::worldFromEnv(request.camera.heading_deg);
-  // A face's pixel centres run from one cube edge to the other (OpenEXR's layout), so the
-  // image's half-extent is half a pixel beyond the edge: tan = 1 + 1 / (N - 1).
-  const double tanHalf = faceSize > 1 ? double(faceSize) / double(faceSize - 1) : 1.0;
+  // A face's pixel centres run from one cube edge to the other (OpenEXR's layout): pixel j looks
+  // at tan = 2 j / (N - 1) - 1. Each face is rendered with a guard band of kGuard pixels on every
+  // side, then cropped, so its border pixels are interior to the frame: the clouds (drawn at
+  // reduced resolution) and the light shafts (1/4) are upsampled from both sides of a cube edge,
+  // not extrapolated at the frame's edge, and adjacent faces agree there.
+  constexpr int kGuard = 8;
+  const int rendered = faceSize + 2 * kGuard;
+  const double tanHalf = faceSize > 1 ? double(rendered) / double(faceSize - 1) : 1.0;
   for (int f = 0; f < env::kFaceCount; ++f) {
     const env::FaceFrame frame = env::faceFrame(env::Face(f));
     View view;
     view.basis = {worldFromEnv * frame.forward, worldFromEnv * frame.right, worldFromEnv * frame.up};
     view.tanHalfX = view.tanHalfY = tanHalf;
-    view.width = view.height = faceSize;
+    view.width = view.height = rendered;
     auto face = renderView(request, view);
     if (!face) return face.error().withContext(std::string("cube face ") + env::toString(env::Face(f)));
-    std::copy(face->image.rgba.begin(), face->image.rgba.end(),
-              out.image.rgba.begin() + ptrdiff_t(f) * faceSize * faceSize * 4);
+    for (int row = 0; row < faceSize; ++row) {
+      const float* src = face->image.pixel(kGuard, kGuard + row);
+      std::copy(src, src + size_t(faceSize) * 4, out.image.pixel(0, f * faceSize + row));
+    }
     accumulate(out, *face);
     if (hook && !hook(f + 1, env::kFaceCount) && f + 1 < env::kFaceCount)
       return makeError(ErrorKind::Cancelled, "cancelled after " + std::to_string(f + 1) + " of 6 cube faces");
