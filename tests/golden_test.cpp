@@ -558,6 +558,14 @@ RenderRequest environmentScene(const std::string& kind, int width) {
   return req;
 }
 
+// The envmap attribute of the EXR file the request gets.
+image::ExrEnvmap envmapOfFile(const RenderRequest& req, const image::FloatImage& img) {
+  auto file = encodeOutput(req, img, OutputFormat::Exr);
+  image::ExrEnvmap envmap = image::ExrEnvmap::None;
+  EXPECT_TRUE(file.ok() && image::decodeExr(*file, nullptr, &envmap).ok());
+  return envmap;
+}
+
 TEST(GoldenEnvironment, CubeMapOfTheDefaultScene) {
   const RenderRequest req = environmentScene("cubemap", 64);
   const image::FloatImage strip = render(req);
@@ -572,11 +580,7 @@ TEST(GoldenEnvironment, CubeMapOfTheDefaultScene) {
   // so the two pixels of one direction differ by a little interpolation error: measured 0.53 of
   // the neighbour difference at 64-pixel faces, 0.2 at 256 (a face turned or mirrored: > 1).
   EXPECT_LT(seams.acrossSeams, 0.75 * seams.alongside);
-  auto file = encodeOutput(req, strip, OutputFormat::Exr);
-  ASSERT_TRUE(file.ok());
-  image::ExrEnvmap envmap = image::ExrEnvmap::None;
-  ASSERT_TRUE(image::decodeExr(*file, nullptr, &envmap).ok());
-  EXPECT_EQ(envmap, image::ExrEnvmap::Cube);
+  EXPECT_EQ(envmapOfFile(req, strip), image::ExrEnvmap::Cube);
 }
 
 TEST(GoldenEnvironment, PanoramaOfTheDefaultScene) {
@@ -590,11 +594,7 @@ TEST(GoldenEnvironment, PanoramaOfTheDefaultScene) {
               seams.seamPairs, seams.acrossSeams, seams.alongside);
   EXPECT_GT(seams.seamPairs, 500);
   EXPECT_LT(seams.acrossSeams, 1.5 * seams.alongside);
-  auto file = encodeOutput(req, pano, OutputFormat::Exr);
-  ASSERT_TRUE(file.ok());
-  image::ExrEnvmap envmap = image::ExrEnvmap::None;
-  ASSERT_TRUE(image::decodeExr(*file, nullptr, &envmap).ok());
-  EXPECT_EQ(envmap, image::ExrEnvmap::LatLong);
+  EXPECT_EQ(envmapOfFile(req, pano), image::ExrEnvmap::LatLong);
 }
 
 // OpenEXR's own tool reads both layouts as we mean them: exrenvmap turns our panorama into a cube
