@@ -303,6 +303,37 @@ TEST_F(Cli, RenderWritesDecodableExrAndPng) {
   EXPECT_EQ(png->text.at("cumulus:request"), attrs["cumulus:request"]);
 }
 
+TEST_F(Cli, RenderKindsWriteEnvironmentMapsAndSequences) {
+  writeText("s.json", kSmallScene);
+  const RunResult pano = run({"render", "s.json", "--kind", "panorama", "--format", "exr", "-o", "pano"});
+  ASSERT_EQ(pano.exitCode, 0) << pano.describe();
+  image::Attributes attrs;
+  const image::FloatImage p = readExrOrFail(path("pano.exr"), &attrs);
+  EXPECT_EQ(p.width, 64);
+  EXPECT_EQ(p.height, 32);
+  EXPECT_NE(attrs["cumulus:request"].find("\"equirect\""), std::string::npos);
+  const RunResult seq = run({"render", "s.json", "--kind", "sequence", "--frames", "3", "--time-step", "30", "--format",
+                             "png", "-o", "seq"});
+  ASSERT_EQ(seq.exitCode, 0) << seq.describe();
+  EXPECT_EQ(outputs(), (std::vector<std::string>{"pano.exr", "s.json", "seq_0000.png", "seq_0001.png", "seq_0002.png"}));
+  // Not a terminal: no progress bar in the captured stderr.
+  EXPECT_FALSE(contains(seq.err, "steps")) << seq.err;
+}
+
+TEST_F(Cli, RenderKindErrorsAreUsageErrors) {
+  writeText("s.json", kSmallScene);
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"render", "s.json", "--kind", "timelapse"},
+           {"render", "s.json", "--kind", "panorama", "--frames", "2"},
+           {"render", "s.json", "--kind", "sequence", "--frames", "0"},
+           {"render", "s.json", "--kind", "sequence", "--frames", "2", "--repeat", "2"},
+       }) {
+    const RunResult r = run(args);
+    EXPECT_EQ(r.exitCode, 2) << args[3] << " " << r.describe();
+  }
+  EXPECT_EQ(outputs(), (std::vector<std::string>{"s.json"}));
+}
+
 TEST_F(Cli, RenderIsByteIdenticalAcrossRunsAndCacheStates) {
   // The first run computes the tables into the empty cache, the second loads them: outputs must
   // match byte for byte, so cached tables are exactly the computed ones and nothing in the

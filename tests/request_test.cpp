@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/request.hpp"
+#include "core/work.hpp"
 
 using namespace cumulus;
 using json = nlohmann::json;
@@ -601,3 +602,76 @@ TEST(RequestRanges, Vec3FieldsCheckTypeAndLength) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------ environment maps, work kinds
+
+namespace cumulus {
+namespace {
+
+TEST(ParseRequest, EnvironmentMapsDeriveTheirHeight) {
+  const ParseOutcome cube = parseText(R"({"camera":{"kind":"cubemap"},"output":{"width":64}})");
+  ASSERT_TRUE(cube.ok()) << describeAll(cube);
+  EXPECT_EQ(cube.request.output.height, 384);
+  const ParseOutcome pano = parseText(R"({"camera":{"kind":"equirect"},"output":{"width":512,"height":256}})");
+  ASSERT_TRUE(pano.ok()) << describeAll(pano);
+  EXPECT_EQ(pano.request.output.height, 256);
+  EXPECT_EQ(parseText("{}").request.camera.kind, "perspective");
+  // The canonical form spells the derived height out, so it parses back to the same request.
+  const ParseOutcome again = parseRequest(json::parse(canonicalText(cube.request)));
+  ASSERT_TRUE(again.ok()) << describeAll(again);
+  EXPECT_EQ(canonicalText(again.request), canonicalText(cube.request));
+}
+
+TEST(ParseRequest, EnvironmentMapSizeErrorsNameTheField) {
+  expectOnlyErrorOn(parseText(R"({"camera":{"kind":"equirect"},"output":{"width":512,"height":300}})"), "output.height");
+  expectOnlyErrorOn(parseText(R"({"camera":{"kind":"equirect"},"output":{"width":511}})"), "output.width");
+  expectOnlyErrorOn(parseText(R"({"camera":{"kind":"cubemap"},"output":{"width":64,"height":64}})"), "output.height");
+  expectOnlyErrorOn(parseText(R"({"camera":{"kind":"cubemap"},"output":{"width":4096}})"), "output.width");
+  expectOnlyErrorOn(parseText(R"({"camera":{"kind":"fisheye"}})"), "camera.kind");
+}
+
+TEST(PlanWork, KindsSetTheCameraAndSequencesStepTime) {
+  RenderRequest base;
+  base.output.width = 256;
+  base.clouds.time_s = 10.0;
+  auto pano = planWork(WorkKind::Panorama, base);
+  ASSERT_TRUE(pano.ok()) << pano.error().message;
+  ASSERT_EQ(pano->size(), 1u);
+  EXPECT_EQ(pano->front().camera.kind, "equirect");
+  EXPECT_EQ(pano->front().output.height, 128);
+  auto cube = planWork(WorkKind::Cubemap, base);
+  ASSERT_TRUE(cube.ok());
+  EXPECT_EQ(cube->front().output.height, 6 * 256);
+  auto seq = planWork(WorkKind::Sequence, base, 3, 0.5);
+  ASSERT_TRUE(seq.ok());
+  ASSERT_EQ(seq->size(), 3u);
+  EXPECT_EQ((*seq)[2].clouds.time_s, 11.0);
+  EXPECT_EQ((*seq)[2].output.height, base.output.height);
+  auto frame = planWork(WorkKind::Frame, base);
+  ASSERT_TRUE(frame.ok());
+  EXPECT_EQ(canonicalText(frame->front()), canonicalText(base));
+}
+
+TEST(PlanWork, BadParametersAreNamed) {
+  RenderRequest base;
+  auto notSequence = planWork(WorkKind::Cubemap, base, 3);
+  ASSERT_FALSE(notSequence.ok());
+  EXPECT_NE(notSequence.error().message.find("frames"), std::string::npos);
+  for (int frames : {0, kMaxSequenceFrames + 1}) {
+    auto r = planWork(WorkKind::Sequence, base, frames, 1.0);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().message.find("frames"), std::string::npos);
+  }
+  auto late = planWork(WorkKind::Sequence, base, 10, 2e6);
+  ASSERT_FALSE(late.ok());
+  EXPECT_NE(late.error().message.find("time_step_s"), std::string::npos);
+  base.output.width = 4000;  // too large a cube face
+  auto big = planWork(WorkKind::Cubemap, base);
+  ASSERT_FALSE(big.ok());
+  EXPECT_NE(big.error().message.find("output.width"), std::string::npos);
+  EXPECT_FALSE(parseWorkKind("timelapse").ok());
+  EXPECT_EQ(parseWorkKind("sequence").value(), WorkKind::Sequence);
+}
+
+}  // namespace
+}  // namespace cumulus

@@ -1,6 +1,7 @@
 #include "commands.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -10,11 +11,14 @@
 #include <tuple>
 #include <cmath>
 
+#include <unistd.h>
+
 #include "atmosphere/reference.hpp"
 #include "common/files.hpp"
 #include "common/log.hpp"
 #include "core/output.hpp"
 #include "core/renderer.hpp"
+#include "core/work.hpp"
 #include "core/version.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
@@ -33,6 +37,10 @@ commands:
       --format exr|png|both    override output.format
       --timings                print each pass's device time
       --repeat N               render N times and print median timings (implies --timings)
+      --kind K                 frame (default: what camera.kind says), panorama (equirect),
+                               cubemap, or sequence: --frames N images BASE_0000.exr ... with
+                               clouds.time_s advancing by --time-step S seconds (default 1)
+      A progress bar is drawn on stderr when it is a terminal (not with --quiet).
   precompute [SCENE.json]      fill the LUT cache: the scene's atmosphere (default: Earth) and
                                the reference particle; prints the time of each table and order
   lut dump NAME -o FILE.exr    write a LUT as an EXR (NAME: transmittance, multiscatter,
@@ -49,7 +57,7 @@ commands:
       --components             also BASE.single.exr and BASE.multiple.exr
   bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
                                clouds) after a warm-up, print per-pass and whole-frame medians
-      --repeat N (7) --size WxH (1280x720)
+      --repeat N (7) --size WxH (1280x720; a cube map or panorama uses W only)
       --set PATH=VALUE[,...]   override request fields of every scene, e.g.
                                --set clouds.blending=alpha,clouds.quality=draft
   version                      print the renderer version
@@ -77,7 +85,8 @@ struct Options {
 
 const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
-                                               "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set"};
+                                               "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set",
+                                               "--kind", "--frames", "--time-step"};
 const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
@@ -165,6 +174,36 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+// A one-line progress bar on stderr, redrawn in place; only on a terminal.
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled) : enabled_(enabled && isatty(fileno(stderr))) {}
+  ~ProgressBar() { finish(); }
+  void update(int done, int total) {
+    if (!enabled_ || total <= 1) return;
+    const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double fraction = double(done) / double(total);
+    constexpr int kWidth = 30;
+    const int filled = int(fraction * kWidth + 0.5);
+    std::string bar(size_t(filled), '#');
+    bar.resize(kWidth, '.');
+    const double left_s = done > 0 ? elapsed_s * (total - done) / done : 0.0;
+    std::fprintf(stderr, "\r[%s] %3.0f%%  %d/%d steps  %.1f s elapsed, ~%.1f s left ", bar.c_str(), 100.0 * fraction,
+                 done, total, elapsed_s, left_s);
+    std::fflush(stderr);
+    drawn_ = true;
+  }
+  void finish() {
+    if (drawn_) std::fputc('\n', stderr);
+    drawn_ = false;
+  }
+
+ private:
+  bool enabled_;
+  bool drawn_ = false;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
 int cmdInfo(const Options& o) {
   RendererOptions ro = rendererOptions(o);
   auto ctx = vk::Context::create(ro.vulkan);
@@ -194,10 +233,16 @@ struct Timing {
   std::vector<double> wallMs;                          // whole renders, the one-off precompute excluded
 };
 
-Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat, Result<RenderOutput>* last) {
+Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat, Result<RenderOutput>* last,
+                   bool progress = false) {
   Timing t;
   for (int i = 0; i < repeat; ++i) {
-    *last = renderer.render(request);
+    ProgressBar bar(progress);
+    *last = renderer.render(request, [&](int done, int total) {
+      bar.update(done, total);
+      return true;
+    });
+    bar.finish();
     if (!last->ok()) return t;
     const RenderOutput& out = last->value();
     if (out.precompute.computed)
@@ -287,10 +332,12 @@ int cmdBench(const Options& o) {
       if (!b) return usageError(b.error().message);
       body = std::move(b).value();
     }
+    // --size is the image's; an environment map's height follows from its width.
+    body["output"]["width"] = width;
+    const bool perspective = !body.contains("camera") || !body["camera"].contains("kind") || body["camera"]["kind"] == "perspective";
+    if (perspective) body["output"]["height"] = height;
     ParseOutcome parsed = parseRequest(body);
-    if (!parsed.ok()) return usageError("--set makes an invalid request:\n" + parsed.describe());
-    parsed.request.output.width = width;
-    parsed.request.output.height = height;
+    if (!parsed.ok()) return usageError("--set or --size makes an invalid request:\n" + parsed.describe());
     // One warm-up render: shader compilation and table loading are not the frame's cost.
     Result<RenderOutput> out = (*renderer)->render(parsed.request);
     if (!out) return fail(out.error());
@@ -300,6 +347,20 @@ int cmdBench(const Options& o) {
     printTiming(t, parsed.request, repeat, (*renderer)->context().chosenDevice().name);
   }
   return kExitOk;
+}
+
+// Encodes an image in the formats the request asks for and writes BASE.exr / BASE.png.
+Status writeOutputs(const RenderRequest& request, const image::FloatImage& image, const std::string& base) {
+  // encodeOutput is what the HTTP service sends, so a file and a response are the same bytes.
+  const auto& fmt = request.output.format;
+  for (OutputFormat format : {OutputFormat::Exr, OutputFormat::Png}) {
+    if (fmt != "both" && fmt != toString(format)) continue;
+    const std::string path = base + "." + toString(format);
+    CUMULUS_ASSIGN(auto bytes, encodeOutput(request, image, format));
+    CUMULUS_TRY(writeFileAtomic(path, bytes));
+    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+  }
+  return {};
 }
 
 int cmdRender(const Options& o) {
@@ -319,25 +380,54 @@ int cmdRender(const Options& o) {
     }
     if (repeat < 1 || repeat > 1000) return usageError("--repeat must be an integer in [1, 1000]");
   }
+  WorkKind kind = WorkKind::Frame;
+  if (auto k = o.get("--kind")) {
+    auto parsed = parseWorkKind(*k);
+    if (!parsed) return usageError("--" + parsed.error().message);
+    kind = *parsed;
+  }
+  int frames = 1;
+  double timeStep_s = 1.0;
+  if (auto f = o.get("--frames")) {
+    char tail;
+    if (kind != WorkKind::Sequence) return usageError("--frames is for --kind sequence");
+    if (std::sscanf(f->c_str(), "%d%c", &frames, &tail) != 1) return usageError("--frames must be an integer");
+  }
+  if (auto t = o.get("--time-step")) {
+    char tail;
+    if (kind != WorkKind::Sequence) return usageError("--time-step is for --kind sequence");
+    if (std::sscanf(t->c_str(), "%lf%c", &timeStep_s, &tail) != 1) return usageError("--time-step must be a number");
+  }
+  auto plan = planWork(kind, *request, frames, timeStep_s);
+  if (!plan) return usageError(plan.error().message);
+  if (repeat > 1 && plan->size() > 1) return usageError("--repeat is for a single image, not a sequence");
   const bool timings = o.has("--timings") || repeat > 1;
   const std::string base = o.get("--output").value_or("cumulus-render");
 
   auto renderer = Renderer::create(rendererOptions(o));
   if (!renderer) return fail(renderer.error());
-  Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
-  const Timing timing = timeRenders(**renderer, *request, repeat, &out);
-  if (!out) return fail(out.error());
-  if (timings) printTiming(timing, *request, repeat, (*renderer)->context().chosenDevice().name);
-
-  // encodeOutput is what the HTTP service sends, so a file and a response are the same bytes.
-  const auto& fmt = request->output.format;
-  for (OutputFormat format : {OutputFormat::Exr, OutputFormat::Png}) {
-    if (fmt != "both" && fmt != toString(format)) continue;
-    const std::string path = base + "." + toString(format);
-    auto bytes = encodeOutput(*request, out->image, format);
-    if (!bytes) return fail(bytes.error());
-    if (auto s = writeFileAtomic(path, *bytes); !s) return fail(s.error());
-    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+  if (plan->size() == 1) {
+    Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
+    const Timing timing = timeRenders(**renderer, plan->front(), repeat, &out, !o.has("--quiet"));
+    if (!out) return fail(out.error());
+    if (timings) printTiming(timing, plan->front(), repeat, (*renderer)->context().chosenDevice().name);
+    if (auto s = writeOutputs(plan->front(), out->image, base); !s) return fail(s.error());
+    return kExitOk;
+  }
+  // A sequence: each frame is written as soon as it is rendered, BASE_0000 first.
+  const int steps = Renderer::renderSteps(plan->front());
+  const int total = int(plan->size()) * steps;
+  ProgressBar bar(!o.has("--quiet"));
+  for (size_t i = 0; i < plan->size(); ++i) {
+    auto out = (*renderer)->render((*plan)[i], [&](int done, int) {
+      bar.update(int(i) * steps + done, total);
+      return true;
+    });
+    if (!out) return fail(out.error().withContext("frame " + std::to_string(i)));
+    char suffix[16];
+    std::snprintf(suffix, sizeof suffix, "_%04zu", i);
+    bar.finish();
+    if (auto s = writeOutputs((*plan)[i], out->image, base + suffix); !s) return fail(s.error());
   }
   return kExitOk;
 }

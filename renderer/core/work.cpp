@@ -1,0 +1,48 @@
+#include "core/work.hpp"
+
+#include <cmath>
+
+namespace cumulus {
+
+const char* toString(WorkKind kind) {
+  switch (kind) {
+    case WorkKind::Frame: return "frame";
+    case WorkKind::Panorama: return "panorama";
+    case WorkKind::Cubemap: return "cubemap";
+    case WorkKind::Sequence: return "sequence";
+  }
+  return "?";
+}
+
+Result<WorkKind> parseWorkKind(const std::string& name) {
+  for (WorkKind k : {WorkKind::Frame, WorkKind::Panorama, WorkKind::Cubemap, WorkKind::Sequence})
+    if (name == toString(k)) return k;
+  return makeError(ErrorKind::InvalidArgument, "kind must be one of \"frame\", \"panorama\", \"cubemap\", \"sequence\"");
+}
+
+Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& request, int frames, double timeStep_s) {
+  if (kind != WorkKind::Sequence && frames != 1)
+    return makeError(ErrorKind::InvalidArgument, std::string("frames: only a sequence has more than one frame, not a ") +
+                                                     toString(kind));
+  RenderRequest base = request;
+  if (kind == WorkKind::Panorama || kind == WorkKind::Cubemap) {
+    // Through the parser, so the environment map's size rules and errors are the request's own.
+    nlohmann::json body = canonicalJson(request);
+    body["camera"]["kind"] = kind == WorkKind::Panorama ? "equirect" : "cubemap";
+    body["output"].erase("height");
+    ParseOutcome parsed = parseRequest(body);
+    if (!parsed.ok()) return makeError(ErrorKind::InvalidArgument, parsed.describe());
+    base = parsed.request;
+  }
+  if (kind != WorkKind::Sequence) return std::vector<RenderRequest>{base};
+  if (frames < 1 || frames > kMaxSequenceFrames)
+    return makeError(ErrorKind::InvalidArgument, "frames must be an integer in [1, " + std::to_string(kMaxSequenceFrames) + "]");
+  constexpr double kMaxTime_s = 1e7;  // clouds.time_s's range
+  if (!std::isfinite(timeStep_s) || timeStep_s < 0.0 || base.clouds.time_s + (frames - 1) * timeStep_s > kMaxTime_s)
+    return makeError(ErrorKind::InvalidArgument, "time_step_s must be >= 0 and keep clouds.time_s of the last frame <= 1e7");
+  std::vector<RenderRequest> out(size_t(frames), base);
+  for (int i = 0; i < frames; ++i) out[size_t(i)].clouds.time_s = base.clouds.time_s + i * timeStep_s;
+  return out;
+}
+
+}  // namespace cumulus
