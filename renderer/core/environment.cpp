@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "common/parallel.hpp"
 
@@ -104,11 +105,29 @@ int panoramaFaceSize(int width) {
 image::FloatImage resampleLatLong(const image::FloatImage& strip, int width, int height) {
   image::FloatImage out(width, height);
   constexpr double kTap[2] = {-0.25, 0.25};
+  // The taps' longitudes and latitudes repeat along rows and columns: their sines and cosines are
+  // tabulated once (latLongDirection's formula, term by term).
+  std::vector<double> sinLon(2 * size_t(width)), cosLon(2 * size_t(width));
+  for (int x = 0; x < width; ++x)
+    for (int t = 0; t < 2; ++t) {
+      const glm::dvec3 d = latLongDirection(x + kTap[t], 0.5 * (height - 1), width, height);  // on the equator
+      sinLon[2 * size_t(x) + t] = d.x;
+      cosLon[2 * size_t(x) + t] = d.z;
+    }
   parallelFor(height, [&](int y) {
+    double sinLat[2], cosLat[2];
+    for (int t = 0; t < 2; ++t) {
+      const glm::dvec3 d = latLongDirection(0.5 * (width - 1), y + kTap[t], width, height);  // longitude 0
+      sinLat[t] = d.y;
+      cosLat[t] = d.z;
+    }
     for (int x = 0; x < width; ++x) {
       glm::vec4 sum(0.0f);
-      for (double ty : kTap)
-        for (double tx : kTap) sum += sampleCube(strip, latLongDirection(x + tx, y + ty, width, height));
+      for (int ty = 0; ty < 2; ++ty)
+        for (int tx = 0; tx < 2; ++tx) {
+          const size_t i = 2 * size_t(x) + tx;
+          sum += sampleCube(strip, {sinLon[i] * cosLat[ty], sinLat[ty], cosLon[i] * cosLat[ty]});
+        }
       float* o = out.pixel(x, y);
       for (int c = 0; c < 4; ++c) o[c] = sum[c] * 0.25f;
     }
