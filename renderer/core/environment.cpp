@@ -44,18 +44,26 @@ glm::dvec3 faceDirection(Face face, double col, double row, int size) {
 }
 
 FacePosition facePosition(const glm::dvec3& d, int size) {
+  // The major axis picks the face; its frame's axes are signed unit axes, so the projections onto
+  // them are signed components (faceFrame() spelled out, for the resampling's inner loop).
   const glm::dvec3 a = glm::abs(d);
   Face face;
+  double depth, right, up;
   // Ties (directions on a cube edge) go to the first face in X, Y, Z order; both faces hold the
   // edge's pixels, so either gives the same sample.
-  if (a.x >= a.y && a.x >= a.z) face = d.x >= 0.0 ? Face::PosX : Face::NegX;
-  else if (a.y >= a.z) face = d.y >= 0.0 ? Face::PosY : Face::NegY;
-  else face = d.z >= 0.0 ? Face::PosZ : Face::NegZ;
-  const FaceFrame f = faceFrame(face);
-  const double depth = glm::dot(d, f.forward);
-  const double sCol = glm::dot(d, f.right) / depth, sRow = -glm::dot(d, f.up) / depth;
-  const double scale = 0.5 * double(std::max(size - 1, 0));
-  return {face, (sCol + 1.0) * scale, (sRow + 1.0) * scale};
+  if (a.x >= a.y && a.x >= a.z) {
+    face = d.x >= 0.0 ? Face::PosX : Face::NegX;
+    depth = a.x, right = d.x >= 0.0 ? d.z : -d.z, up = d.y;
+  } else if (a.y >= a.z) {
+    face = d.y >= 0.0 ? Face::PosY : Face::NegY;
+    depth = a.y, right = d.x, up = d.y >= 0.0 ? d.z : -d.z;
+  } else {
+    face = d.z >= 0.0 ? Face::PosZ : Face::NegZ;
+    depth = a.z, right = d.z >= 0.0 ? -d.x : d.x, up = d.y;
+  }
+  const double scale = 0.5 * double(std::max(size - 1, 0)) / depth;
+  const double half = 0.5 * double(std::max(size - 1, 0));
+  return {face, half + right * scale, half - up * scale};
 }
 
 glm::dvec3 latLongDirection(double x, double y, int width, int height) {
