@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "common/geometry.hpp"
+#include "common/hash.hpp"
 #include "core/environment.hpp"
 #include "core/version.hpp"
 
@@ -136,11 +137,39 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     CUMULUS_ASSIGN(cloudPass_, clouds::CloudPass::create(*ctx_, cloudBlendPath_));
   }
   phases.restart();
-  auto particles = clouds::buildParticles(cs, request.camera.position_m);
-  phases.lap("cpu.particles");
   const glm::dvec3 toSun = directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg);
-  clouds::computeLightOcclusion(particles, toSun, cs.quality.innerCellSize_m);
-  phases.lap("cpu.occlusion");
+  const double cut = cs.quality.cutoffDistance_m;
+  const bool shafts = request.clouds.light_shafts;
+  const auto canonical = canonicalJson(request);
+  const uint64_t key = Hasher()
+                           .str(canonical["camera"]["position_m"].dump())
+                           .str(canonical["sun"].dump())
+                           .str(canonical["atmosphere"].dump())
+                           .str(canonical["clouds"].dump())
+                           .value();
+  if (!hostClouds_ || hostClouds_->key != key) {
+    hostClouds_.reset();
+    HostClouds h;
+    h.key = key;
+    h.particles = clouds::buildParticles(cs, request.camera.position_m);
+    phases.lap("cpu.particles");
+    clouds::computeLightOcclusion(h.particles, toSun, cs.quality.innerCellSize_m);
+    phases.lap("cpu.occlusion");
+    // The flat layer's coverage: a world-aligned grid reaching 4 cut-offs from the camera.
+    const int gridSize = 96;  // 3.3 km texels at normal quality, prefiltered: the haze hides more
+    h.grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
+    phases.lap("cpu.flat_coverage");
+    // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
+    // range the shafts are marched over), 125 m per texel. Off: a 1-texel map, no CPU cost; the
+    // shafts pass then stores nothing.
+    h.shadow = clouds::computeSunShadowMap(shafts ? h.particles : std::vector<lut::gpu::CloudParticle>{}, toSun,
+                                           request.camera.position_m, shafts ? 256 : 1, 125.0);
+    phases.lap("cpu.shadow_map");
+    hostClouds_ = std::move(h);
+  }
+  const auto& particles = hostClouds_->particles;
+  const auto& grid = hostClouds_->grid;
+  const auto& shadow = hostClouds_->shadow;
   particleCount_ = particles.size();
   lut::gpu::CloudFrameParams cf{};
   const glm::mat4 m = clipFromView(view);
@@ -153,22 +182,11 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.scatSize = glm::vec4(tables->scattering.size);
   cf.odSize = glm::vec4(tables->opticalDepth.size);
   // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out
-  // to the horizon, over a world-aligned coverage grid reaching 4 cut-offs from the camera.
-  const double cut = cs.quality.cutoffDistance_m;
-  const int gridSize = 96;  // 3.3 km texels at normal quality, prefiltered: the haze hides more
-  const clouds::CoverageGrid grid = clouds::coverageGrid(cs, request.camera.position_m, gridSize, 8.0 * cut / gridSize);
-  phases.lap("cpu.flat_coverage");
+  // to the horizon.
   cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
                            float(clouds::kFlatFill));
   cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
   cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
-  // Light shafts: the clouds' shadow over 32 km around the camera (the aerial-perspective
-  // range the shafts are marched over), 125 m per texel. Off: a 1-texel map, no CPU cost; the
-  // shafts pass then stores nothing.
-  const bool shafts = request.clouds.light_shafts;
-  const clouds::SunShadowMap shadow = clouds::computeSunShadowMap(
-      shafts ? particles : std::vector<lut::gpu::CloudParticle>{}, toSun, request.camera.position_m, shafts ? 256 : 1, 125.0);
-  phases.lap("cpu.shadow_map");
   cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
   cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
@@ -230,6 +248,9 @@ Result<RenderOutput> Renderer::renderCubeStrip(const RenderRequest& request, int
 Result<RenderOutput> Renderer::render(const RenderRequest& request, const StepHook& hook) {
   const auto start = std::chrono::steady_clock::now();
   Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
+  // The host cloud work is shared by the faces of one render only: a repeated frame (a
+  // benchmark, a sequence) pays for it every time, as a new request would.
+  hostClouds_.reset();
   if (request.camera.kind == "cubemap") {
     out = renderCubeStrip(request, request.output.width, hook);
   } else if (request.camera.kind == "equirect") {

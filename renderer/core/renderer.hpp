@@ -13,6 +13,7 @@
 #include "image/image.hpp"
 #include "clouds/cloud_pass.hpp"
 #include "clouds/field.hpp"
+#include "clouds/shadow.hpp"
 #include "lut/cloud_lut_gpu.hpp"
 #include "lut/cloud_luts.hpp"
 #include "vk/context.hpp"
@@ -107,6 +108,16 @@ class Renderer {
   std::optional<lut::CloudLutTextures> cloudTextures_;
   std::optional<uint64_t> cloudTexturesKey_;  // the tables the textures were made from
   std::unique_ptr<clouds::CloudPass> cloudPass_;
+  // The cloud frame's host work depends on the camera's position, the sun, the atmosphere and the
+  // clouds, not on where the camera looks: the six faces of a cube map share it (render() clears
+  // it, so nothing outlives one request).
+  struct HostClouds {
+    uint64_t key = 0;
+    std::vector<lut::gpu::CloudParticle> particles;  // occlusion applied
+    clouds::CoverageGrid grid;
+    clouds::SunShadowMap shadow;
+  };
+  std::optional<HostClouds> hostClouds_;
   clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;
   vk::Buffer readback_;  // host-visible copy of the last output image
   size_t particleCount_ = 0;
