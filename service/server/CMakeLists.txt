@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 # compiled with (OpenSSL, zlib, brotli), which every includer must repeat.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)  # GLOBAL: tests/tools use it too
 
-add_library(cumulus_service STATIC config.cpp metrics.cpp worker.cpp openapi.cpp server.cpp)
+add_library(cumulus_service STATIC config.cpp metrics.cpp worker.cpp jobs.cpp tar.cpp openapi.cpp server.cpp)
 target_include_directories(cumulus_service PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(cumulus_service PUBLIC cumulus_renderer cumulus_image cumulus_common PkgConfig::HTTPLIB
   PRIVATE cumulus_warnings)

@@ -10,9 +10,10 @@ namespace {
 
 const char* kUsage = R"(usage: cumulus-server [options]
 
-Serves POST /v1/render (JSON scene in, PNG or EXR out), /healthz, /readyz, /metrics and
-/openapi.json. Every option can also be set by the environment variable in brackets; the flag
-wins.
+Serves POST /v1/render (JSON scene in, PNG or EXR out), the jobs API /v1/jobs (panoramas, cube
+maps and sequences rendered in the background, results kept on disk), /healthz, /readyz,
+/metrics and /openapi.json. Every option can also be set by the environment variable in
+brackets; the flag wins.
 
   --address ADDR         listen address (127.0.0.1) [CUMULUS_ADDRESS]
   --port N               TCP port, 0 = any free port (8080) [CUMULUS_PORT]
@@ -24,6 +25,12 @@ wins.
   --cache-dir DIR        LUT cache directory (default $XDG_CACHE_HOME/cumulus or ~/.cache/cumulus)
                          [CUMULUS_CACHE_DIR]
   --no-cache             neither read nor write the LUT cache (the cloud tables then take ~40 s at start)
+  --results-dir DIR      jobs' records and results, kept across restarts (default $XDG_STATE_HOME/cumulus/results,
+                         ~/.local/state/cumulus/results or ./cumulus-results); one server per directory
+                         [CUMULUS_RESULTS_DIR]
+  --max-queued-jobs N    jobs waiting to run, 1..100000; beyond: 429 (16) [CUMULUS_MAX_QUEUED_JOBS]
+  --max-job-pixels N     largest output.width x output.height of a job; beyond: 422 (33554432)
+                         [CUMULUS_MAX_JOB_PIXELS]
   --device SELECTOR      Vulkan device index or name substring [CUMULUS_DEVICE]
   --validation           Khronos validation layer on [CUMULUS_VALIDATION=1]
   --quiet                no per-request log lines
@@ -47,6 +54,10 @@ const std::vector<IntOption>& intOptions() {
        [](ServerConfig& c, int64_t v) { c.maxBodyBytes = size_t(v); }},
       {"--max-pixels", "CUMULUS_MAX_PIXELS", 1, int64_t(16384) * 16384,
        [](ServerConfig& c, int64_t v) { c.maxPixels = v; }},
+      {"--max-queued-jobs", "CUMULUS_MAX_QUEUED_JOBS", 1, 100000,
+       [](ServerConfig& c, int64_t v) { c.maxQueuedJobs = size_t(v); }},
+      {"--max-job-pixels", "CUMULUS_MAX_JOB_PIXELS", 1, int64_t(16384) * 16384,
+       [](ServerConfig& c, int64_t v) { c.maxJobPixels = v; }},
   };
   return options;
 }
@@ -62,6 +73,7 @@ const std::vector<StringOption>& stringOptions() {
       {"--address", "CUMULUS_ADDRESS", [](ServerConfig& c, const std::string& v) { c.address = v; }},
       {"--cache-dir", "CUMULUS_CACHE_DIR", [](ServerConfig& c, const std::string& v) { c.cacheDir = v; }},
       {"--device", "CUMULUS_DEVICE", [](ServerConfig& c, const std::string& v) { c.device = v; }},
+      {"--results-dir", "CUMULUS_RESULTS_DIR", [](ServerConfig& c, const std::string& v) { c.resultsDir = v; }},
   };
   return options;
 }
@@ -83,6 +95,12 @@ Error badValue(const std::string& name, const IntOption& o, const std::string& v
 }  // namespace
 
 const char* serverUsage() { return kUsage; }
+
+std::string defaultResultsDir(const std::function<const char*(const char*)>& getenv) {
+  if (const char* state = getenv("XDG_STATE_HOME"); state && *state == '/') return std::string(state) + "/cumulus/results";
+  if (const char* home = getenv("HOME"); home && *home) return std::string(home) + "/.local/state/cumulus/results";
+  return "cumulus-results";
+}
 
 Result<ServerConfig> parseServerConfig(const std::vector<std::string>& args,
                                        const std::function<const char*(const char*)>& getenv) {

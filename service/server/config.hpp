@@ -26,7 +26,15 @@ struct ServerConfig {
   std::string device;                   // device index or name substring; empty: the default
   bool validation = false;              // Khronos validation layer (slow; for debugging)
   bool quiet = false;                   // no per-request log lines
+  // Jobs (/v1/jobs): where their records and results live; empty: defaultResultsDir().
+  std::string resultsDir;
+  size_t maxQueuedJobs = 16;                       // jobs waiting to run; more -> 429
+  int64_t maxJobPixels = int64_t(8192) * 4096;     // width x height of a job's image (an 8192 x 4096 panorama)
 };
+
+// $XDG_STATE_HOME/cumulus/results, else $HOME/.local/state/cumulus/results, else ./cumulus-results:
+// results are state to keep, not a cache to wipe.
+std::string defaultResultsDir(const std::function<const char*(const char*)>& getenv);
 
 // One line per option, for --help and error messages.
 const char* serverUsage();

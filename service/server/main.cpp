@@ -40,8 +40,8 @@ int main(int argc, char** argv) {
     svc->shutdown();
     return 1;
   }
-  std::fprintf(stderr, "cumulus-server: %s listening on http://%s:%d (readyz once the tables are loaded)\n",
-               kRendererName, config->address.c_str(), *port);
+  std::fprintf(stderr, "cumulus-server: %s listening on http://%s:%d (readyz once the tables are loaded); job results in %s\n",
+               kRendererName, config->address.c_str(), *port, svc->config().resultsDir.c_str());
 
   std::thread signalThread([&] {
     int sig = 0;

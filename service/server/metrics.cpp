@@ -59,7 +59,17 @@ void Metrics::countDeviceRecreation() {
   ++deviceRecreations_;
 }
 
-std::string Metrics::render(const QueueGauges& g) const {
+void Metrics::countJobSubmitted() {
+  std::lock_guard lock(mutex_);
+  ++jobsSubmitted_;
+}
+
+void Metrics::countJobFinished(const std::string& state) {
+  std::lock_guard lock(mutex_);
+  ++jobsFinished_[state];
+}
+
+std::string Metrics::render(const QueueGauges& g, const JobGauges& jobs) const {
   std::lock_guard lock(mutex_);
   std::string out;
   header(out, "cumulus_http_requests_total", "counter", "HTTP requests answered, by route pattern, method and status.");
@@ -95,6 +105,15 @@ std::string Metrics::render(const QueueGauges& g) const {
   labelled(out, "cumulus_render_failures_total", "kind", renderFailures_);
   header(out, "cumulus_device_recreations_total", "counter", "Times the worker recreated its Vulkan device after a failure.");
   out += "cumulus_device_recreations_total " + std::to_string(deviceRecreations_) + "\n";
+  header(out, "cumulus_jobs", "gauge", "Jobs of /v1/jobs the server holds, by state.");
+  for (const auto& [state, count] : jobs.byState)
+    out += "cumulus_jobs{state=\"" + state + "\"} " + std::to_string(count) + "\n";
+  header(out, "cumulus_jobs_queue_capacity", "gauge", "Configured limit of queued jobs; a job beyond it gets 429.");
+  out += "cumulus_jobs_queue_capacity " + std::to_string(jobs.maxQueued) + "\n";
+  header(out, "cumulus_jobs_submitted_total", "counter", "Jobs created by POST /v1/jobs.");
+  out += "cumulus_jobs_submitted_total " + std::to_string(jobsSubmitted_) + "\n";
+  header(out, "cumulus_jobs_finished_total", "counter", "Jobs that ended, by final state.");
+  labelled(out, "cumulus_jobs_finished_total", "state", jobsFinished_);
   return out;
 }
 

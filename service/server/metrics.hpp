@@ -24,6 +24,11 @@ struct QueueGauges {
   bool ready = false;
 };
 
+struct JobGauges {
+  std::map<std::string, size_t> byState;  // every state of a job, by name, with its count
+  size_t maxQueued = 0;
+};
+
 class Metrics {
  public:
   void countRequest(const std::string& route, const std::string& method, int status);
@@ -32,8 +37,10 @@ class Metrics {
   void countLut(const std::string& table, bool hit);
   void countRenderFailure(const std::string& kind);
   void countDeviceRecreation();
+  void countJobSubmitted();
+  void countJobFinished(const std::string& state);  // succeeded, failed, cancelled
 
-  std::string render(const QueueGauges& gauges) const;
+  std::string render(const QueueGauges& gauges, const JobGauges& jobs = {}) const;
 
  private:
   mutable std::mutex mutex_;
@@ -45,6 +52,8 @@ class Metrics {
   std::map<std::string, uint64_t> lutHits_, lutMisses_;
   std::map<std::string, uint64_t> renderFailures_;
   uint64_t deviceRecreations_ = 0;
+  uint64_t jobsSubmitted_ = 0;
+  std::map<std::string, uint64_t> jobsFinished_;
 };
 
 }  // namespace cumulus::service

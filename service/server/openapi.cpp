@@ -2,6 +2,7 @@
 
 #include "core/request.hpp"
 #include "core/version.hpp"
+#include "service/server/jobs.hpp"
 
 namespace cumulus::service {
 namespace {
@@ -19,6 +20,154 @@ ojson retryAfter() {
 
 ojson textResponse(const std::string& description, const std::string& mediaType, ojson schema) {
   return {{"description", description}, {"content", {{mediaType, {{"schema", std::move(schema)}}}}}};
+}
+
+ojson jsonResponse(const std::string& description, const std::string& schema) {
+  return textResponse(description, "application/json", {{"$ref", "#/components/schemas/" + schema}});
+}
+
+ojson withRetryAfter(ojson response) {
+  response["headers"] = {{"Retry-After", retryAfter()}};
+  return response;
+}
+
+// The jobs API: paths and schemas.
+void addJobs(ojson& paths, ojson& schemas) {
+  const ojson idParameter = {{"name", "id"},
+                             {"in", "path"},
+                             {"required", true},
+                             {"description", "The job's id (16 hexadecimal digits)."},
+                             {"schema", {{"type", "string"}, {"pattern", "^[0-9a-f]{16}$"}}}};
+  const ojson location = {{"Location", {{"description", "The job's URL, /v1/jobs/{id}."}, {"schema", {{"type", "string"}}}}}};
+  ojson created = jsonResponse("The job is queued; poll its Location.", "Job");
+  created["headers"] = location;
+  ojson existing = jsonResponse("The Idempotency-Key was used with the same body: that job, not a new one.", "Job");
+  existing["headers"] = location;
+  paths["/v1/jobs"] = {
+      {"post",
+       {{"operationId", "createJob"},
+        {"summary", "Queue a job: a frame, a panorama, a cube map or a sequence of frames"},
+        {"description",
+         "The job renders in the background on the render worker, one job at a time in the order they came; between "
+         "its steps (a frame, a cube face) the worker first serves every waiting POST /v1/render, so a long job does "
+         "not starve short frames. A panorama sets camera.kind 'equirect', a cube map 'cubemap'; a sequence renders "
+         "frame i at clouds.time_s + i x time_step_s. The result's format is the request's output.format, with "
+         "'both' giving EXR. Records and results are kept in the server's results directory: a restart keeps "
+         "finished results and queues unfinished jobs again."},
+        {"parameters",
+         ojson::array({{{"name", "Idempotency-Key"},
+                        {"in", "header"},
+                        {"required", false},
+                        {"description",
+                         "1 to 255 printable ASCII characters (bare or as a quoted string). The same key with the same "
+                         "body (compared in canonical form) returns the existing job with 200; with another body 422. "
+                         "Keys are kept with their jobs, across restarts, until the job is deleted."},
+                        {"schema", {{"type", "string"}, {"minLength", 1}, {"maxLength", 255}}}}})},
+        {"requestBody",
+         {{"required", true}, {"content", {{"application/json", {{"schema", {{"$ref", "#/components/schemas/JobRequest"}}}}}}}}},
+        {"responses",
+         {{"202", created},
+          {"200", existing},
+          {"400", errorResponse("Malformed JSON (with the byte position) or a malformed Idempotency-Key.")},
+          {"413", errorResponse("The body is larger than the server's limit.")},
+          {"415", errorResponse("The body is not application/json.")},
+          {"422", errorResponse("The job breaks the schema (every bad field, request fields as request.*), its image is "
+                                "over --max-job-pixels, or the Idempotency-Key was used with another body (field "
+                                "Idempotency-Key).")},
+          {"429", withRetryAfter(errorResponse("As many jobs are queued as --max-queued-jobs allows."))},
+          {"503", errorResponse("The results directory cannot be used.")}}}}},
+      {"get",
+       {{"operationId", "listJobs"},
+        {"summary", "Every job the server holds, oldest first"},
+        {"responses", {{"200", jsonResponse("The jobs.", "JobList")}}}}}};
+  paths["/v1/jobs/{id}"] = {
+      {"parameters", ojson::array({idParameter})},
+      {"get",
+       {{"operationId", "getJob"},
+        {"summary", "A job's state, progress and estimate of the time left"},
+        {"responses", {{"200", jsonResponse("The job.", "Job")}, {"404", errorResponse("No such job.")}}}}},
+      {"delete",
+       {{"operationId", "deleteJob"},
+        {"summary", "Cancel a queued or running job; delete a finished one with its files"},
+        {"description", "A running job stops after its current step. Deleting a finished (or cancelled) job removes it "
+                        "and its result; its Idempotency-Key can then be used again."},
+        {"responses",
+         {{"200", jsonResponse("Cancelled: the job, now in state 'cancelled'.", "Job")},
+          {"204", {{"description", "Deleted with its files."}}},
+          {"404", errorResponse("No such job.")}}}}}};
+  paths["/v1/jobs/{id}/result"] = {
+      {"parameters", ojson::array({idParameter})},
+      {"get",
+       {{"operationId", "getJobResult"},
+        {"summary", "The result of a job that succeeded"},
+        {"description",
+         "One image for a frame, panorama or cube map (its media type), a ustar archive for a sequence (entries "
+         "frame_0000.exr, ... in name order, mtime 0, uid and gid 0: the same frames give the same bytes)."},
+        {"responses",
+         {{"200",
+           {{"description", "The file (Content-Disposition names it)."},
+            {"content",
+             {{"image/x-exr", {{"schema", {{"type", "string"}, {"contentMediaType", "image/x-exr"}}}}},
+              {"image/png", {{"schema", {{"type", "string"}, {"contentMediaType", "image/png"}}}}},
+              {"application/x-tar", {{"schema", {{"type", "string"}, {"contentMediaType", "application/x-tar"}}}}}}}}},
+          {"404", errorResponse("No such job.")},
+          {"409", withRetryAfter(errorResponse(
+                      "The job has not succeeded: queued or running (Retry-After: the estimate of the time left), "
+                      "failed or cancelled (no result); the body's 'job' is its status."))}}}}}};
+
+  schemas["JobRequest"] = {
+      {"type", "object"},
+      {"additionalProperties", false},
+      {"required", {"kind"}},
+      {"properties",
+       {{"kind",
+         {{"type", "string"},
+          {"enum", {"frame", "panorama", "cubemap", "sequence"}},
+          {"description", "frame: the request as it is; panorama: camera.kind 'equirect'; cubemap: camera.kind "
+                          "'cubemap' (a request naming another camera.kind is refused); sequence: 'frames' frames."}}},
+        {"request", {{"$ref", "#/components/schemas/RenderRequest"}}},
+        {"frames",
+         {{"type", "integer"},
+          {"minimum", 1},
+          {"maximum", kMaxJobFrames},
+          {"description", "Sequence only, required: the number of frames."}}},
+        {"time_step_s",
+         {{"type", "number"},
+          {"minimum", -1e7},
+          {"maximum", 1e7},
+          {"description", "Sequence only, required: frame i renders at request.clouds.time_s + i x time_step_s (every "
+                          "frame's time must lie in clouds.time_s's range)."}}}}}};
+  const ojson nullableTime = {{"type", {"string", "null"}}, {"format", "date-time"}};
+  schemas["Job"] = {
+      {"type", "object"},
+      {"required", {"id", "kind", "state", "progress", "steps_done", "steps_total", "created_at", "url"}},
+      {"properties",
+       {{"id", {{"type", "string"}}},
+        {"kind", {{"type", "string"}, {"enum", {"frame", "panorama", "cubemap", "sequence"}}}},
+        {"state", {{"type", "string"}, {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
+        {"progress", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}, {"description", "steps_done / steps_total."}}},
+        {"steps_done", {{"type", "integer"}}},
+        {"steps_total",
+         {{"type", "integer"}, {"description", "frames x steps per frame (1 for a perspective frame, 6 cube faces for "
+                                               "a cube map or panorama)."}}},
+        {"frames", {{"type", "integer"}}},
+        {"format", {{"type", "string"}, {"enum", {"exr", "png"}}}},
+        {"estimated_seconds_left",
+         {{"type", {"number", "null"}},
+          {"description", "While running: the time per step so far times the steps left; null before the first step "
+                          "or while queued; 0 once succeeded."}}},
+        {"created_at", {{"type", "string"}, {"format", "date-time"}}},
+        {"started_at", nullableTime},
+        {"finished_at", nullableTime},
+        {"url", {{"type", "string"}}},
+        {"idempotency_key", {{"type", "string"}}},
+        {"error", {{"type", "string"}, {"description", "Failed: why."}}},
+        {"result_url", {{"type", "string"}, {"description", "Succeeded: where the result is."}}},
+        {"result_media_type", {{"type", "string"}}},
+        {"result_bytes", {{"type", "integer"}}}}}};
+  schemas["JobList"] = {{"type", "object"},
+                        {"required", {"jobs"}},
+                        {"properties", {{"jobs", {{"type", "array"}, {"items", {{"$ref", "#/components/schemas/Job"}}}}}}}};
 }
 
 }  // namespace
@@ -98,6 +247,9 @@ ojson openApiDocument() {
                             {{"200", textResponse("OpenAPI 3.1.", "application/json", {{"type", "object"}})}})},
   };
 
+  ojson schemas = ojson::object();
+  addJobs(paths, schemas);
+
   ojson errorSchema = {
       {"type", "object"},
       {"properties",
@@ -111,6 +263,7 @@ ojson openApiDocument() {
            {{"type", "object"},
             {"properties", {{"field", {{"type", "string"}}}, {"rule", {{"type", "string"}}}}},
             {"required", {"field", "rule"}}}}}},
+        {"job", {{"$ref", "#/components/schemas/Job"}, {"description", "Jobs: the job the error is about."}}},
         {"request_id", {{"type", "string"}}}}},
       {"required", {"status", "error"}}};
 
@@ -120,11 +273,14 @@ ojson openApiDocument() {
            {{"title", "Cumulus render service"},
             {"version", kVersion},
             {"description", "Physically based sky and cumulus clouds, rendered headless with Vulkan. One GPU worker, a "
-                            "bounded queue; errors are JSON."}}},
+                            "bounded queue of frames and a queue of background jobs; errors are JSON."}}},
           {"servers", ojson::array({{{"url", "http://127.0.0.1:8080"}}})},
           {"paths", std::move(paths)},
-          {"components",
-           {{"schemas", {{"RenderRequest", std::move(requestSchema)}, {"Error", errorSchema}, {"Status", status}}}}}};
+          {"components", {{"schemas", [&] {
+             ojson all = {{"RenderRequest", std::move(requestSchema)}, {"Error", errorSchema}, {"Status", status}};
+             for (auto it = schemas.begin(); it != schemas.end(); ++it) all[it.key()] = it.value();
+             return all;
+           }()}}}};
 }
 
 }  // namespace cumulus::service

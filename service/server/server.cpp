@@ -6,6 +6,8 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "common/hash.hpp"
@@ -19,13 +21,40 @@ namespace {
 using json = nlohmann::json;
 using ojson = nlohmann::ordered_json;
 
-// Routes and the one method each answers; every other method gets 405 with Allow.
+// Routes and the methods each answers; every other method gets 405 with Allow.
 struct Route {
-  const char* path;
-  const char* method;
+  const char* path;     // as documented, and the metric label
+  const char* pattern;  // httplib's (ECMAScript) regex of the path
+  const char* methods;  // the methods it answers, as in Allow
 };
-constexpr Route kRoutes[] = {{"/v1/render", "POST"}, {"/healthz", "GET"}, {"/readyz", "GET"},
-                             {"/metrics", "GET"},    {"/openapi.json", "GET"}};
+constexpr Route kRoutes[] = {{"/v1/render", "/v1/render", "POST"},
+                             {"/v1/jobs", "/v1/jobs", "GET, POST"},
+                             {"/v1/jobs/{id}", "/v1/jobs/([^/]+)", "GET, DELETE"},
+                             {"/v1/jobs/{id}/result", "/v1/jobs/([^/]+)/result", "GET"},
+                             {"/healthz", "/healthz", "GET"},
+                             {"/readyz", "/readyz", "GET"},
+                             {"/metrics", "/metrics", "GET"},
+                             {"/openapi.json", "/openapi\\.json", "GET"}};
+
+// The route a path belongs to: its documented path, or "unmatched" (bounded metric labels).
+std::string routeOf(const std::string& path) {
+  static const std::vector<std::regex> patterns = [] {
+    std::vector<std::regex> v;
+    for (const auto& r : kRoutes) v.emplace_back(r.pattern);
+    return v;
+  }();
+  for (size_t i = 0; i < patterns.size(); ++i)
+    if (std::regex_match(path, patterns[i])) return kRoutes[i].path;
+  return "unmatched";
+}
+
+bool allows(const Route& r, const std::string& method) {
+  std::stringstream ss(r.methods);
+  std::string m;
+  while (std::getline(ss, m, ','))
+    if (m.substr(m.find_first_not_of(' ')) == method) return true;
+  return false;
+}
 
 // Per-request context kept from pre-routing to the logger. httplib serves a connection's
 // requests one after another on one thread, so a thread-local is the request's own.
@@ -56,15 +85,6 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
-std::string regexFor(const std::string& path) {
-  std::string r;
-  for (char c : path) {
-    if (c == '.') r += '\\';
-    r += c;
-  }
-  return r;
-}
-
 void sendJson(httplib::Response& res, int status, const ojson& body) {
   res.status = status;
   res.set_content(body.dump(2) + "\n", "application/json");
@@ -77,11 +97,44 @@ void sendError(httplib::Response& res, int status, const std::string& message, o
   sendJson(res, status, body);
 }
 
+// 422 with every bad field and the rule it broke.
+void sendFieldErrors(httplib::Response& res, const std::vector<FieldError>& errors, const std::string& what) {
+  ojson list = ojson::array();
+  for (const auto& e : errors) list.push_back({{"field", e.field}, {"rule", e.rule}});
+  sendError(res, 422, what + " breaks the schema (" + std::to_string(errors.size()) + " field" +
+                          (errors.size() == 1 ? "" : "s") + ")",
+            {{"errors", list}});
+}
+
+// The body as JSON, or false with the answer sent: 415 for another media type, 400 (with the
+// byte position) for malformed JSON.
+bool parseJsonBody(const httplib::Request& req, httplib::Response& res, json& body) {
+  if (req.has_header("Content-Type")) {
+    std::string type = lower(req.get_header_value("Content-Type"));
+    type = trim(type.substr(0, type.find(';')));
+    if (type != "application/json" && !(type.size() > 5 && type.compare(type.size() - 5, 5, "+json") == 0)) {
+      sendError(res, 415, "the body must be application/json, not " + type.substr(0, 100));
+      return false;
+    }
+  }
+  try {
+    body = json::parse(req.body);
+    return true;
+  } catch (const json::parse_error& e) {
+    // nlohmann counts the failing character from 1; the body reports its 0-based byte offset.
+    sendError(res, 400, std::string("malformed JSON: ") + e.what(), {{"position", e.byte == 0 ? 0 : e.byte - 1}});
+  } catch (const json::exception& e) {  // e.g. a number beyond the range of a double
+    sendError(res, 400, std::string("malformed JSON: ") + e.what());
+  }
+  return false;
+}
+
 const char* statusText(int status) {
   switch (status) {
     case 400: return "bad request";
     case 404: return "not found";
     case 405: return "method not allowed";
+    case 409: return "conflict";
     case 408: return "request timeout";
     case 413: return "payload too large";
     case 414: return "URI too long";
@@ -89,6 +142,8 @@ const char* statusText(int status) {
     default: return "error";
   }
 }
+
+constexpr size_t kMaxIdempotencyKeyBytes = 255;
 
 int retryAfterSeconds(double ms) { return std::max(1, int(std::ceil(ms / 1000.0))); }
 
@@ -143,12 +198,18 @@ std::string requestEtag(const RenderRequest& request) {
 std::unique_ptr<Service> Service::create(const ServerConfig& config, const RendererOptions& renderer, Hooks hooks) {
   std::unique_ptr<Service> s(new Service());
   s->config_ = config;
+  if (s->config_.resultsDir.empty()) s->config_.resultsDir = defaultResultsDir([](const char* n) { return std::getenv(n); });
   WorkerOptions wo;
   wo.renderer = renderer;
   wo.queueDepth = config.queueDepth;
   wo.beforeRender = std::move(hooks.beforeRender);
   s->worker_ = std::make_unique<RenderWorker>(std::move(wo), s->metrics_);
   s->worker_->start();
+  JobStoreOptions jo;
+  jo.dir = s->config_.resultsDir;
+  jo.maxQueued = config.maxQueuedJobs;
+  jo.afterStep = std::move(hooks.afterJobStep);
+  s->jobs_ = std::make_unique<JobStore>(std::move(jo), *s->worker_, s->metrics_);
   s->http_ = std::make_unique<httplib::Server>();
   // httplib listens with a backlog of 5, compiled into Debian's library: a burst of clients
   // overflows it and their connections stall until the kernel retries, past the clients' read
@@ -181,6 +242,7 @@ Result<int> Service::bind() {
   }
   if (listenSocket_ >= 0 && ::listen(listenSocket_, kListenBacklog) != 0)
     log::warn("cannot raise the listen backlog; bursts of connections may stall");
+  if (Status jobs = jobs_->health(); !jobs) return jobs.error();
   return port;
 }
 
@@ -204,9 +266,7 @@ void Service::setUpRoutes() {
   svr.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
     tRequest.start = Clock::now();
     tRequest.id = toHex64(gNextRequestId.fetch_add(1)).substr(8);
-    tRequest.route = "unmatched";
-    for (const auto& r : kRoutes)
-      if (req.path == r.path) tRequest.route = r.path;
+    tRequest.route = routeOf(req.path);
     res.set_header("X-Request-Id", tRequest.id);
     res.set_header("X-Cumulus-Version", kRendererName);
     return httplib::Server::HandlerResponse::Unhandled;
@@ -248,8 +308,9 @@ void Service::setUpRoutes() {
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - tRequest.start).count();
     metrics_.countRequest(tRequest.route, req.method.substr(0, 16), res.status);
     if (!config_.quiet) {
+      const size_t bytes = res.body.empty() ? res.content_length_ : res.body.size();  // a streamed file: its length
       ojson line = {{"event", "request"},       {"id", tRequest.id},     {"method", req.method.substr(0, 16)},
-                    {"path", req.path.substr(0, 256)}, {"status", res.status}, {"bytes", res.body.size()},
+                    {"path", req.path.substr(0, 256)}, {"status", res.status}, {"bytes", bytes},
                     {"ms", std::round(ms * 1000.0) / 1000.0}, {"remote", req.remote_addr}};
       if (res.has_header("X-Render-Time-Ms")) line["render_ms"] = std::atof(res.get_header_value("X-Render-Time-Ms").c_str());
       std::fprintf(stderr, "%s\n", line.dump(-1, ' ', false, json::error_handler_t::replace).c_str());
@@ -268,30 +329,17 @@ void Service::setUpRoutes() {
   });
 
   svr.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
-    res.set_content(metrics_.render(worker_->gauges()), "text/plain; version=0.0.4; charset=utf-8");
+    res.set_content(metrics_.render(worker_->gauges(), jobs_->gauges()), "text/plain; version=0.0.4; charset=utf-8");
   });
 
   const std::string openapi = openApiDocument().dump(2) + "\n";
-  svr.Get(regexFor("/openapi.json"), [openapi](const httplib::Request&, httplib::Response& res) {
+  svr.Get("/openapi\\.json", [openapi](const httplib::Request&, httplib::Response& res) {
     res.set_content(openapi, "application/json");
   });
 
   svr.Post("/v1/render", [this](const httplib::Request& req, httplib::Response& res) {
-    if (req.has_header("Content-Type")) {
-      std::string type = lower(req.get_header_value("Content-Type"));
-      type = trim(type.substr(0, type.find(';')));
-      if (type != "application/json" && !(type.size() > 5 && type.compare(type.size() - 5, 5, "+json") == 0))
-        return sendError(res, 415, "the body must be application/json, not " + type.substr(0, 100));
-    }
     json body;
-    try {
-      body = json::parse(req.body);
-    } catch (const json::parse_error& e) {
-      // nlohmann counts the failing character from 1; the body reports its 0-based byte offset.
-      return sendError(res, 400, std::string("malformed JSON: ") + e.what(), {{"position", e.byte == 0 ? 0 : e.byte - 1}});
-    } catch (const json::exception& e) {  // e.g. a number beyond the range of a double
-      return sendError(res, 400, std::string("malformed JSON: ") + e.what());
-    }
+    if (!parseJsonBody(req, res, body)) return;
     ParseOutcome parsed = parseRequest(body);
     RenderRequest& request = parsed.request;
     // The pixel limit is checked before anything is queued, so an oversized image costs nothing.
@@ -306,13 +354,7 @@ void Service::setUpRoutes() {
                                                    std::to_string(request.output.width) + " x " +
                                                    std::to_string(request.output.height) + " = " + std::to_string(pixels)});
     }
-    if (!parsed.errors.empty()) {
-      ojson list = ojson::array();
-      for (const auto& e : parsed.errors) list.push_back({{"field", e.field}, {"rule", e.rule}});
-      return sendError(res, 422, "the request breaks the schema (" + std::to_string(parsed.errors.size()) + " field" +
-                                     (parsed.errors.size() == 1 ? "" : "s") + ")",
-                       {{"errors", list}});
-    }
+    if (!parsed.errors.empty()) return sendFieldErrors(res, parsed.errors, "the request");
     const auto format = negotiateFormat(request.output.format, req.get_header_value("Accept"));
     if (!format)
       return sendError(res, 406, "output.format \"" + request.output.format +
@@ -342,13 +384,13 @@ void Service::setUpRoutes() {
       }
     }
 
-    auto job = std::make_shared<RenderJob>();
-    job->request = request;
-    job->format = *format;
-    job->enqueued = Clock::now();
-    job->deadline = job->enqueued + std::chrono::milliseconds(deadlineMs);
-    std::future<JobResult> done = job->promise.get_future();
-    switch (worker_->submit(job)) {
+    auto frame = std::make_shared<FrameTask>();
+    frame->request = request;
+    frame->format = *format;
+    frame->enqueued = Clock::now();
+    frame->deadline = frame->enqueued + std::chrono::milliseconds(deadlineMs);
+    std::future<FrameResult> done = frame->promise.get_future();
+    switch (worker_->submit(frame)) {
       case RenderWorker::Submit::Queued: break;
       case RenderWorker::Submit::QueueFull: {
         metrics_.countRejection("queue_full");
@@ -365,13 +407,13 @@ void Service::setUpRoutes() {
         res.set_header("Retry-After", "1");
         return sendError(res, 503, "the service is shutting down");
     }
-    if (done.wait_until(job->deadline) != std::future_status::ready) {
-      job->abandoned = true;
+    if (done.wait_until(frame->deadline) != std::future_status::ready) {
+      frame->abandoned = true;
       metrics_.countRejection("deadline");
       res.set_header("Retry-After", std::to_string(retryAfterSeconds(worker_->meanRenderMs())));
       return sendError(res, 503, "the deadline of " + std::to_string(deadlineMs) + " ms passed before the image was ready");
     }
-    JobResult result = done.get();
+    FrameResult result = done.get();
     if (result.error) {
       if (result.expired) {
         metrics_.countRejection("deadline");
@@ -389,25 +431,123 @@ void Service::setUpRoutes() {
     res.set_header("Content-Type", mediaType(*format));
   });
 
-  // Known paths with another method: 405 naming the method that works; OPTIONS: 204 with Allow.
+  setUpJobRoutes();
+
+  // Known paths with another method: 405 naming the methods that work; OPTIONS: 204 with Allow.
   for (const auto& r : kRoutes) {
-    const std::string allow = std::string(r.method) + (std::string(r.method) == "GET" ? ", HEAD" : "") + ", OPTIONS";
-    const std::string pattern = regexFor(r.path);
+    const std::string allow = std::string(r.methods) + (allows(r, "GET") ? ", HEAD" : "") + ", OPTIONS";
+    const std::string pattern = r.pattern;
     const std::string path = r.path;
     auto notAllowed = [allow, path](const httplib::Request& req, httplib::Response& res) {
       res.set_header("Allow", allow);
       sendError(res, 405, req.method + " is not allowed on " + path + "; allowed: " + allow);
     };
-    if (std::string(r.method) != "GET") svr.Get(pattern, notAllowed);
-    if (std::string(r.method) != "POST") svr.Post(pattern, notAllowed);
+    if (!allows(r, "GET")) svr.Get(pattern, notAllowed);
+    if (!allows(r, "POST")) svr.Post(pattern, notAllowed);
     svr.Put(pattern, notAllowed);
     svr.Patch(pattern, notAllowed);
-    svr.Delete(pattern, notAllowed);
+    if (!allows(r, "DELETE")) svr.Delete(pattern, notAllowed);
     svr.Options(pattern, [allow](const httplib::Request&, httplib::Response& res) {
       res.set_header("Allow", allow);
       res.status = 204;
     });
   }
+}
+
+void Service::setUpJobRoutes() {
+  httplib::Server& svr = *http_;
+
+  svr.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+    std::string key;
+    if (req.has_header("Idempotency-Key")) {
+      key = trim(req.get_header_value("Idempotency-Key"));
+      // A structured-field string ("...") as the IETF draft writes it, or the bare token.
+      if (key.size() >= 2 && key.front() == '"' && key.back() == '"') key = key.substr(1, key.size() - 2);
+      const bool printable = std::all_of(key.begin(), key.end(), [](char c) { return c >= 0x20 && c <= 0x7e; });
+      if (key.empty() || key.size() > kMaxIdempotencyKeyBytes || !printable)
+        return sendError(res, 400, "Idempotency-Key must be 1 to " + std::to_string(kMaxIdempotencyKeyBytes) +
+                                       " printable ASCII characters");
+    }
+    json body;
+    if (!parseJsonBody(req, res, body)) return;
+    JobSpecOutcome parsed = parseJobSpec(body, config_.maxJobPixels);
+    if (!parsed.errors.empty()) {
+      if (std::any_of(parsed.errors.begin(), parsed.errors.end(), [](const FieldError& e) {
+            return e.field == "request.output.width" && e.rule.find("pixels for a job") != std::string::npos;
+          }))
+        metrics_.countRejection("pixels");
+      return sendFieldErrors(res, parsed.errors, "the job");
+    }
+    JobStore::SubmitOutcome out = jobs_->submit(parsed.spec, key);
+    switch (out.what) {
+      case JobStore::Submitted::Created:
+      case JobStore::Submitted::Existing:
+        res.set_header("Location", "/v1/jobs/" + out.id);
+        return sendJson(res, out.what == JobStore::Submitted::Created ? 202 : 200, out.status);
+      case JobStore::Submitted::KeyConflict:
+        return sendError(res, 422, "Idempotency-Key " + out.error,
+                         {{"errors", ojson::array({{{"field", "Idempotency-Key"}, {"rule", out.error}}})}, {"job", out.status}});
+      case JobStore::Submitted::QueueFull: {
+        metrics_.countRejection("jobs_queue_full");
+        res.set_header("Retry-After", std::to_string(retryAfterSeconds(out.retryAfter_s * 1000.0)));
+        return sendError(res, 429, "the job queue is full (" + std::to_string(config_.maxQueuedJobs) + " waiting); retry later");
+      }
+      case JobStore::Submitted::Unavailable:
+        metrics_.countRejection("jobs_unavailable");
+        return sendError(res, 503, "jobs are unavailable: " + out.error);
+    }
+  });
+
+  svr.Get("/v1/jobs", [this](const httplib::Request&, httplib::Response& res) { sendJson(res, 200, jobs_->list()); });
+
+  auto noJob = [](httplib::Response& res, const std::string& id) {
+    sendError(res, 404, "no job '" + id.substr(0, 64) + "' (finished jobs stay until deleted)");
+  };
+
+  svr.Get("/v1/jobs/([^/]+)", [this, noJob](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    if (auto status = jobs_->status(id)) return sendJson(res, 200, *status);
+    noJob(res, id);
+  });
+
+  svr.Delete("/v1/jobs/([^/]+)", [this, noJob](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    ojson status;
+    switch (jobs_->remove(id, &status)) {
+      case JobStore::Removed::Cancelled: return sendJson(res, 200, status);
+      case JobStore::Removed::Deleted: res.status = 204; return;
+      case JobStore::Removed::NotFound: return noJob(res, id);
+    }
+  });
+
+  svr.Get("/v1/jobs/([^/]+)/result", [this, noJob](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    auto result = jobs_->result(id);
+    if (!result) return noJob(res, id);
+    if (result->state != JobState::Succeeded) {
+      const bool later = !finished(result->state);
+      if (later) res.set_header("Retry-After", std::to_string(retryAfterSeconds(result->retryAfter_s * 1000.0)));
+      return sendError(res, 409,
+                       "job " + id + " is " + toString(result->state) +
+                           (later ? "; its result is ready once it has succeeded" : " and has no result"),
+                       {{"job", result->status}});
+    }
+    // Streamed from the file, opened now: a DELETE meanwhile unlinks it but this answer completes.
+    auto file = std::make_shared<std::ifstream>(result->path, std::ios::binary);
+    std::error_code ec;
+    const uint64_t size = std::filesystem::file_size(result->path, ec);
+    if (!*file || ec) return noJob(res, id);
+    res.set_header("Content-Disposition", "attachment; filename=\"" + result->downloadName + "\"");
+    res.set_content_provider(size_t(size), result->mediaType,
+                             [file](size_t offset, size_t length, httplib::DataSink& sink) {
+                               std::vector<char> buffer(std::min<size_t>(length, 1 << 20));
+                               file->seekg(std::streamoff(offset));
+                               file->read(buffer.data(), std::streamsize(buffer.size()));
+                               const auto n = size_t(file->gcount());
+                               if (n == 0) return false;
+                               return sink.write(buffer.data(), n);
+                             });
+  });
 }
 
 }  // namespace cumulus::service

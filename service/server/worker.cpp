@@ -18,16 +18,24 @@ RenderWorker::~RenderWorker() { stop(); }
 
 void RenderWorker::start() { thread_ = std::thread([this] { run(); }); }
 
-RenderWorker::Submit RenderWorker::submit(const std::shared_ptr<RenderJob>& job) {
+RenderWorker::Submit RenderWorker::submit(const std::shared_ptr<FrameTask>& frame) {
   {
     std::lock_guard lock(mutex_);
     if (stopping_) return Submit::Stopping;
     if (!ready_) return Submit::NotReady;
     if (queue_.size() >= options_.queueDepth) return Submit::QueueFull;
-    queue_.push_back(job);
+    queue_.push_back(frame);
   }
   cv_.notify_one();
   return Submit::Queued;
+}
+
+void RenderWorker::submitJob(std::shared_ptr<WorkerJob> job) {
+  {
+    std::lock_guard lock(mutex_);
+    jobs_.push_back(std::move(job));
+  }
+  cv_.notify_one();
 }
 
 void RenderWorker::stop() {
@@ -44,6 +52,11 @@ bool RenderWorker::ready() const {
   return ready_;
 }
 
+bool RenderWorker::stopping() const {
+  std::lock_guard lock(mutex_);
+  return stopping_;
+}
+
 std::string RenderWorker::notReadyReason() const {
   std::lock_guard lock(mutex_);
   return ready_ ? "" : notReadyReason_;
@@ -57,6 +70,22 @@ QueueGauges RenderWorker::gauges() const {
 double RenderWorker::meanRenderMs() const {
   std::lock_guard lock(mutex_);
   return meanRenderMs_;
+}
+
+std::vector<std::string> RenderWorker::validationMessages() const {
+  std::lock_guard lock(mutex_);
+  return validationMessages_;
+}
+
+void RenderWorker::collectValidationMessages() {
+  if (!renderer_) return;
+  auto& log = renderer_->context().validationLog();
+  if (log.total() == 0) return;
+  auto messages = log.messages();
+  if (messages.empty()) messages.push_back(std::to_string(log.total()) + " validation message(s), text not kept");
+  log.clear();
+  std::lock_guard lock(mutex_);
+  validationMessages_.insert(validationMessages_.end(), messages.begin(), messages.end());
 }
 
 Status RenderWorker::initialise() {
@@ -86,6 +115,7 @@ void RenderWorker::run() {
   for (;;) {
     if (!renderer_) {
       Status s = initialise();
+      collectValidationMessages();
       std::unique_lock lock(mutex_);
       if (s) {
         ready_ = true;
@@ -96,37 +126,103 @@ void RenderWorker::run() {
         cv_.wait_for(lock, kInitRetryInterval, [this] { return stopping_; });
         if (stopping_) {
           // No device: what is queued cannot be rendered; fail it rather than hang its clients.
-          for (auto& job : queue_) job->promise.set_value({s.error(), {}, 0.0, 0.0});
+          // Queued jobs stay with their owner (the job store keeps them for the next start).
+          for (auto& frame : queue_) frame->promise.set_value({s.error(), {}, 0.0, 0.0});
           queue_.clear();
           break;
         }
         continue;
       }
     }
-    std::shared_ptr<RenderJob> job;
+    std::shared_ptr<FrameTask> frame;
+    std::shared_ptr<WorkerJob> job;
     {
       std::unique_lock lock(mutex_);
-      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
-      if (queue_.empty()) break;  // stopping, and everything queued is done
-      job = std::move(queue_.front());
-      queue_.pop_front();
+      cv_.wait(lock, [this] { return stopping_ || !queue_.empty() || !jobs_.empty(); });
+      if (!queue_.empty()) {  // frames first: they are small and someone waits for each
+        frame = std::move(queue_.front());
+        queue_.pop_front();
+      } else if (stopping_) {
+        break;  // everything queued is rendered; jobs wait for the next start
+      } else {
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
       inFlight_ = true;
     }
-    process(*job);
+    if (frame) process(*frame);
+    else runJob(job);
+    collectValidationMessages();
+    if (deviceFailed_) dropDevice();
     std::lock_guard lock(mutex_);
     inFlight_ = false;
   }
+  collectValidationMessages();
   renderer_.reset();  // the device is released by the thread that owns it
 }
 
-void RenderWorker::process(RenderJob& job) {
-  JobResult result;
-  result.queue_ms = msSince(job.enqueued);
-  // Nobody waits for an abandoned or expired job any more: rendering it would only delay the rest.
-  if (job.abandoned || Clock::now() >= job.deadline) {
+void RenderWorker::dropDevice() {
+  // The context refuses all later work once lost; a new Renderer is the only way forward.
+  deviceFailed_ = false;
+  metrics_.countDeviceRecreation();
+  renderer_.reset();
+  std::lock_guard lock(mutex_);
+  ready_ = false;
+  notReadyReason_ = "recreating the render device after a failure";
+}
+
+void RenderWorker::runJob(const std::shared_ptr<WorkerJob>& job) {
+  JobContext context{*renderer_, [this] { return serveWaitingFrames(); }, options_.beforeRender};
+  WorkerJob::Outcome outcome = job->run(context);
+  if (!outcome.status) {
+    metrics_.countRenderFailure(toString(outcome.status.error().kind));
+    if (outcome.status.error().kind == ErrorKind::DeviceLost) {
+      log::error("a job failed with a device failure, recreating the device: " + outcome.status.error().message);
+      deviceFailed_ = true;
+    }
+  }
+  if (outcome.requeue) {
+    std::lock_guard lock(mutex_);
+    if (!stopping_) jobs_.push_front(job);  // it keeps its place: first in line
+  }
+}
+
+bool RenderWorker::serveWaitingFrames() {
+  // Only the frames waiting now: frames arriving meanwhile wait for the next step, so a steady
+  // stream of frames cannot stall the job either.
+  size_t waiting = 0;
+  {
+    std::lock_guard lock(mutex_);
+    waiting = queue_.size();
+  }
+  for (size_t i = 0; i < waiting && !deviceFailed_; ++i) {
+    std::shared_ptr<FrameTask> frame;
+    {
+      std::lock_guard lock(mutex_);
+      if (queue_.empty()) break;
+      frame = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    process(*frame);
+  }
+  collectValidationMessages();
+  std::lock_guard lock(mutex_);
+  return !stopping_ && !deviceFailed_;
+}
+
+void RenderWorker::process(FrameTask& frame) {
+  FrameResult result;
+  result.queue_ms = msSince(frame.enqueued);
+  // Nobody waits for an abandoned or expired frame any more: rendering it would only delay the rest.
+  if (frame.abandoned || Clock::now() >= frame.deadline) {
     result.expired = true;
     result.error = makeError(ErrorKind::Internal, "the request's deadline passed while it was queued");
-    job.promise.set_value(std::move(result));
+    frame.promise.set_value(std::move(result));
+    return;
+  }
+  if (deviceFailed_) {  // a frame served between job steps after the device failed: not rendered
+    result.error = makeError(ErrorKind::DeviceLost, "the render device failed; it is being recreated");
+    frame.promise.set_value(std::move(result));
     return;
   }
   const auto t0 = Clock::now();
@@ -134,23 +230,23 @@ void RenderWorker::process(RenderJob& job) {
     metrics_.countRenderFailure(toString(e.kind));
     result.error = e;
     if (e.kind == ErrorKind::DeviceLost) {
-      // The context refuses all later work once lost; a new Renderer is the only way forward.
+      // The renderer is dropped once the worker is back at its loop: this frame may have been
+      // served between the steps of a job whose render still holds the renderer.
       log::error("render failed with a device failure, recreating the device: " + e.message);
-      metrics_.countDeviceRecreation();
-      renderer_.reset();
+      deviceFailed_ = true;
       std::lock_guard lock(mutex_);
       ready_ = false;
       notReadyReason_ = "recreating the render device after a failure";
     }
   };
-  Status hook = options_.beforeRender ? options_.beforeRender(job.request) : Status{};
+  Status hook = options_.beforeRender ? options_.beforeRender(frame.request) : Status{};
   if (!hook) {
     fail(hook.error());
-  } else if (auto out = renderer_->render(job.request); !out) {
+  } else if (auto out = renderer_->render(frame.request); !out) {
     fail(out.error());
   } else {
     metrics_.countLut("atmosphere", !out->precompute.computed);
-    if (auto bytes = encodeOutput(job.request, out->image, job.format); !bytes) {
+    if (auto bytes = encodeOutput(frame.request, out->image, frame.format); !bytes) {
       fail(bytes.error());
     } else {
       result.bytes = std::move(bytes).value();
@@ -162,7 +258,7 @@ void RenderWorker::process(RenderJob& job) {
     }
   }
   result.render_ms = msSince(t0);
-  job.promise.set_value(std::move(result));
+  frame.promise.set_value(std::move(result));
 }
 
 }  // namespace cumulus::service
