@@ -58,3 +58,9 @@ add_dependencies(cumulus_server_test cumulus cumulus-server)
 # A measurement, not a test: latency and throughput of a running server under N clients.
 add_executable(cumulus_serve_bench tools/serve_bench.cpp)
 target_link_libraries(cumulus_serve_bench PRIVATE cumulus_common PkgConfig::HTTPLIB cumulus_warnings)
+
+# Render tests against a running server, normally the container image (.ci/container sets
+# CUMULUS_CONTAINER_URL; without it they skip). CUMULUS_UPDATE_GOLDENS=1 renders the goldens on
+# the host, from the shared LUT cache.
+cumulus_add_test(cumulus_container_test SOURCES container_test.cpp LIBS cumulus_renderer PkgConfig::HTTPLIB
+  LABELS container FIXTURE test_lut_cache)
