@@ -64,3 +64,9 @@ target_link_libraries(cumulus_serve_bench PRIVATE cumulus_common PkgConfig::HTTP
 # the host, from the shared LUT cache.
 cumulus_add_test(cumulus_container_test SOURCES container_test.cpp LIBS cumulus_renderer PkgConfig::HTTPLIB
   LABELS container FIXTURE test_lut_cache)
+
+# The jobs API of the HTTP service: progress, cancellation, restart, idempotency, the queue
+# limit, sequences as tar archives, fairness with /v1/render. Each test has its own results
+# directory under build/tests/out/jobs; renders use the shared LUT cache.
+cumulus_add_test(cumulus_jobs_test SOURCES jobs_test.cpp gpu_fixture.cpp LIBS cumulus_service cumulus_image LABELS server
+  FIXTURE test_lut_cache)

@@ -191,26 +191,33 @@ JobSpecOutcome parseJobSpec(const json& body, int64_t maxPixels) {
 
 // ---- a job
 
+// What job.json says of a job's course. Changed only through JobStore::commit, which writes the
+// file first: a state a client has seen is on disk.
+struct JobRecorded {
+  JobState state = JobState::Queued;
+  int64_t startedMs = 0, finishedMs = 0;  // unix time; 0: not yet
+  std::string error;
+  uint64_t resultBytes = 0;
+};
+
 struct Job {
   std::string id;
   uint64_t seq = 0;  // creation order: the queue's order, also after a restart
   JobSpec spec;
   ojson specJson;    // spec.canonical()
   std::string key;   // Idempotency-Key, or empty
-  int64_t createdMs = 0, startedMs = 0, finishedMs = 0;  // unix time; 0: not yet
+  int64_t createdMs = 0;  // unix time
 
   // Guarded by JobStore::mutex_.
-  JobState state = JobState::Queued;
+  JobRecorded rec;  // changed only through JobStore::commit
   int stepsDone = 0, stepsTotal = 0;
   int runStepsStart = 0;       // steps already done when this run's clock started
   Clock::time_point runStart;  // for the estimate of the time left
-  std::string error;
-  uint64_t resultBytes = 0;
   int deviceFailures = 0;
   bool active = false;   // the worker is executing it
   bool removed = false;  // deleted: nothing may write its files any more
 
-  std::mutex io;  // serialises the writes of job.json
+  std::mutex io;  // serialises the writes of job.json (JobStore::commit)
 };
 
 // The worker's handle of a job.
@@ -223,19 +230,19 @@ struct StoreJob final : WorkerJob {
 
 namespace {
 
-ojson record(const Job& job) {
+ojson record(const Job& job, const JobRecorded& rec) {
   return {{"format_version", 1},
           {"id", job.id},
           {"seq", job.seq},
           {"spec", job.specJson},
           {"idempotency_key", job.key},
-          {"state", toString(job.state)},
+          {"state", toString(rec.state)},
           {"created_unix_ms", job.createdMs},
-          {"started_unix_ms", job.startedMs},
-          {"finished_unix_ms", job.finishedMs},
-          {"error", job.error},
-          {"result", job.state == JobState::Succeeded ? job.spec.resultName() : ""},
-          {"result_bytes", job.resultBytes},
+          {"started_unix_ms", rec.startedMs},
+          {"finished_unix_ms", rec.finishedMs},
+          {"error", rec.error},
+          {"result", rec.state == JobState::Succeeded ? job.spec.resultName() : ""},
+          {"result_bytes", rec.resultBytes},
           {"renderer", kRendererName}};
 }
 
@@ -331,30 +338,30 @@ void JobStore::load() {
     job->specJson = job->spec.canonical();
     job->key = j.value("idempotency_key", "");
     job->createdMs = j.value("created_unix_ms", int64_t(0));
-    job->startedMs = j.value("started_unix_ms", int64_t(0));
-    job->finishedMs = j.value("finished_unix_ms", int64_t(0));
-    job->error = j.value("error", "");
-    job->resultBytes = j.value("result_bytes", uint64_t(0));
-    job->state = *state;
+    job->rec.startedMs = j.value("started_unix_ms", int64_t(0));
+    job->rec.finishedMs = j.value("finished_unix_ms", int64_t(0));
+    job->rec.error = j.value("error", "");
+    job->rec.resultBytes = j.value("result_bytes", uint64_t(0));
+    job->rec.state = *state;
     job->stepsTotal = job->spec.stepsTotal();
-    if (job->state == JobState::Succeeded) {
+    if (job->rec.state == JobState::Succeeded) {
       job->stepsDone = job->stepsTotal;
       const fs::path result = entry.path() / job->spec.resultName();
       if (!fs::is_regular_file(result, ec)) {
         log::warn("results directory: the result of job " + id + " is missing; the job is queued again");
-        job->state = JobState::Queued;
-        job->finishedMs = job->startedMs = 0;
+        job->rec.state = JobState::Queued;
+        job->rec.finishedMs = job->rec.startedMs = 0;
         changed.push_back(job);
       }
-    } else if (job->state == JobState::Running) {
-      job->state = JobState::Queued;  // the server stopped while it ran
-      job->startedMs = 0;
+    } else if (job->rec.state == JobState::Running) {
+      job->rec.state = JobState::Queued;  // the server stopped while it ran
+      job->rec.startedMs = 0;
       changed.push_back(job);
     }
     // Interrupted writes leave temporary files; a job without a result keeps no partial result,
     // and only an unfinished sequence keeps its frames.
-    removeFiles(entry.path(), job->state == JobState::Succeeded ? Clean::Temporary
-                              : job->state == JobState::Queued  ? Clean::KeepFrames
+    removeFiles(entry.path(), job->rec.state == JobState::Succeeded ? Clean::Temporary
+                              : job->rec.state == JobState::Queued  ? Clean::KeepFrames
                                                                 : Clean::Everything);
     loaded.push_back(job);
   }
@@ -368,9 +375,9 @@ void JobStore::load() {
       nextSeq_ = std::max(nextSeq_, job->seq + 1);
     }
   }
-  for (const auto& job : changed) persist(*job);
+  for (const auto& job : changed) commit(*job, {});
   for (const auto& job : loaded)
-    if (job->state == JobState::Queued) {
+    if (job->rec.state == JobState::Queued) {
       worker_.submitJob(std::make_shared<StoreJob>(*this, job));
       ++queued;
     }
@@ -380,9 +387,9 @@ void JobStore::load() {
 }
 
 double JobStore::secondsLeftLocked(const Job& job) const {
-  if (job.state == JobState::Succeeded) return 0.0;
+  if (job.rec.state == JobState::Succeeded) return 0.0;
   const int doneThisRun = job.stepsDone - job.runStepsStart;
-  if (job.state != JobState::Running || doneThisRun <= 0) return -1.0;
+  if (job.rec.state != JobState::Running || doneThisRun <= 0) return -1.0;
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - job.runStart).count();
   return elapsed_s / doneThisRun * double(job.stepsTotal - job.stepsDone);
 }
@@ -392,7 +399,7 @@ ojson JobStore::statusLocked(const Job& job) const {
   const double left = secondsLeftLocked(job);
   ojson s = {{"id", job.id},
              {"kind", job.spec.kind},
-             {"state", toString(job.state)},
+             {"state", toString(job.rec.state)},
              {"progress", job.stepsTotal > 0 ? double(job.stepsDone) / double(job.stepsTotal) : 0.0},
              {"steps_done", job.stepsDone},
              {"steps_total", job.stepsTotal},
@@ -400,29 +407,36 @@ ojson JobStore::statusLocked(const Job& job) const {
              {"format", toString(job.spec.format)},
              {"estimated_seconds_left", left < 0.0 ? ojson(nullptr) : ojson(std::round(left * 1000.0) / 1000.0)},
              {"created_at", timestamp(job.createdMs)},
-             {"started_at", timestamp(job.startedMs)},
-             {"finished_at", timestamp(job.finishedMs)},
+             {"started_at", timestamp(job.rec.startedMs)},
+             {"finished_at", timestamp(job.rec.finishedMs)},
              {"url", url}};
   if (!job.key.empty()) s["idempotency_key"] = job.key;
-  if (job.state == JobState::Failed) s["error"] = job.error;
-  if (job.state == JobState::Succeeded) {
+  if (job.rec.state == JobState::Failed) s["error"] = job.rec.error;
+  if (job.rec.state == JobState::Succeeded) {
     s["result_url"] = url + "/result";
     s["result_media_type"] = job.spec.resultMediaType();
-    s["result_bytes"] = job.resultBytes;
+    s["result_bytes"] = job.rec.resultBytes;
   }
   return s;
 }
 
-void JobStore::persist(Job& job) {
-  std::lock_guard io(job.io);
+bool JobStore::commit(Job& job, const std::function<bool(JobRecorded&)>& change,
+                      const std::function<void(Job&)>& alsoInMemory) {
+  std::lock_guard io(job.io);  // commits of a job are serialised: nothing changes rec meanwhile
   std::string text;
   {
     std::lock_guard lock(mutex_);
-    if (job.removed) return;
-    text = record(job).dump(2) + "\n";
+    if (job.removed) return false;
+    JobRecorded next = job.rec;
+    if (change && !change(next)) return false;
+    text = record(job, next).dump(2) + "\n";
   }
   if (Status s = writeFileAtomic(jobDir(job.id) / "job.json", text.data(), text.size()); !s)
     log::error("job " + job.id + ": cannot record its state: " + s.error().message);
+  std::lock_guard lock(mutex_);
+  if (change) change(job.rec);
+  if (alsoInMemory) alsoInMemory(job);
+  return true;
 }
 
 JobStore::SubmitOutcome JobStore::submit(const JobSpec& spec, const std::string& idempotencyKey) {
@@ -447,13 +461,13 @@ JobStore::SubmitOutcome JobStore::submit(const JobSpec& spec, const std::string&
       }
     }
     const size_t queued = size_t(std::count_if(jobs_.begin(), jobs_.end(), [](const auto& kv) {
-      return kv.second->state == JobState::Queued;
+      return kv.second->rec.state == JobState::Queued;
     }));
     if (queued >= options_.maxQueued) {
       out.what = Submitted::QueueFull;
       double left = -1.0;
       for (const auto& [id, j] : jobs_)
-        if (j->state == JobState::Running) left = secondsLeftLocked(*j);
+        if (j->rec.state == JobState::Running) left = secondsLeftLocked(*j);
       out.retryAfter_s = left > 0.0 ? left : 5.0;
       return out;
     }
@@ -474,7 +488,7 @@ JobStore::SubmitOutcome JobStore::submit(const JobSpec& spec, const std::string&
     // either finds the job or waits for it, and a job the caller was told of is on disk.
     std::error_code ec;
     fs::create_directories(jobDir(job->id), ec);
-    const std::string text = record(*job).dump(2) + "\n";
+    const std::string text = record(*job, job->rec).dump(2) + "\n";
     Status written = ec ? Status(makeError(ErrorKind::Io, ec.message())) : writeFileAtomic(jobDir(job->id) / "job.json", text.data(), text.size());
     if (!written) {
       fs::remove_all(jobDir(job->id), ec);
@@ -515,11 +529,11 @@ std::optional<JobStore::ResultFile> JobStore::result(const std::string& id) cons
   if (it == jobs_.end()) return std::nullopt;
   const Job& job = *it->second;
   ResultFile r;
-  r.state = job.state;
+  r.state = job.rec.state;
   r.status = statusLocked(job);
   const double left = secondsLeftLocked(job);
   r.retryAfter_s = left > 0.0 ? left : 1.0;
-  if (job.state == JobState::Succeeded) {
+  if (job.rec.state == JobState::Succeeded) {
     r.path = jobDir(id) / job.spec.resultName();
     r.mediaType = job.spec.resultMediaType();
     const std::string name = job.spec.resultName();
@@ -530,26 +544,34 @@ std::optional<JobStore::ResultFile> JobStore::result(const std::string& id) cons
 
 JobStore::Removed JobStore::remove(const std::string& id, ojson* status) {
   std::shared_ptr<Job> job;
-  bool cancelled = false, clean = false;
+  bool deleted = false;
   {
     std::lock_guard lock(mutex_);
     auto it = jobs_.find(id);
     if (it == jobs_.end()) return Removed::NotFound;
     job = it->second;
-    if (!finished(job->state)) {
-      job->state = JobState::Cancelled;
-      job->finishedMs = nowUnixMs();
-      cancelled = true;
-      clean = !job->active;  // a running job's files are cleaned by the worker once it stops
-      if (status) *status = statusLocked(*job);
-    } else {
+    if (finished(job->rec.state)) {
       jobs_.erase(it);
       if (auto k = keys_.find(job->key); !job->key.empty() && k != keys_.end() && k->second == id) keys_.erase(k);
-      job->removed = true;
+      job->removed = deleted = true;
     }
   }
-  if (cancelled) {
-    persist(*job);
+  if (!deleted) {
+    bool clean = false;
+    const int64_t now = nowUnixMs();
+    const bool cancelled = commit(
+        *job,
+        [&](JobRecorded& r) {
+          if (finished(r.state)) return false;
+          r.state = JobState::Cancelled;
+          r.finishedMs = now;
+          return true;
+        },
+        [&](Job& j) {
+          clean = !j.active;  // a running job's files are cleaned by the worker once it stops
+          if (status) *status = statusLocked(j);
+        });
+    if (!cancelled) return remove(id, status);  // it finished meanwhile: delete it as finished
     if (clean) removeFiles(jobDir(id), Clean::Everything);
     metrics_.countJobFinished(toString(JobState::Cancelled));
     log::info("job " + id + " cancelled");
@@ -567,38 +589,46 @@ JobGauges JobStore::gauges() const {
   JobGauges g;
   for (JobState s : {JobState::Queued, JobState::Running, JobState::Succeeded, JobState::Failed, JobState::Cancelled})
     g.byState[toString(s)] = 0;
-  for (const auto& [id, job] : jobs_) ++g.byState[toString(job->state)];
+  for (const auto& [id, job] : jobs_) ++g.byState[toString(job->rec.state)];
   g.maxQueued = options_.maxQueued;
   return g;
 }
 
-bool JobStore::finish(Job& job, JobState state, const std::string& error) {
-  {
-    std::lock_guard lock(mutex_);
-    if (job.state == JobState::Cancelled) return false;  // a DELETE came first
-    job.state = state;
-    job.error = error;
-    job.finishedMs = nowUnixMs();
-    job.active = false;
-    if (state == JobState::Succeeded) job.stepsDone = job.stepsTotal;
-  }
-  persist(job);
+bool JobStore::finish(Job& job, JobState state, const std::string& error, uint64_t resultBytes) {
+  const int64_t now = nowUnixMs();
+  const bool done = commit(
+      job,
+      [&](JobRecorded& r) {
+        if (r.state == JobState::Cancelled) return false;  // a DELETE came first
+        r.state = state;
+        r.error = error;
+        r.finishedMs = now;
+        r.resultBytes = resultBytes;
+        return true;
+      },
+      [&](Job& j) {
+        j.active = false;
+        if (state == JobState::Succeeded) j.stepsDone = j.stepsTotal;
+      });
+  if (!done) return false;
   metrics_.countJobFinished(toString(state));
   log::info("job " + job.id + " " + toString(state) + (error.empty() ? "" : ": " + error));
   return true;
 }
 
 bool JobStore::requeue(Job& job) {
-  {
-    std::lock_guard lock(mutex_);
-    if (job.state == JobState::Cancelled) return false;
-    job.state = JobState::Queued;
-    job.active = false;
-    job.stepsDone = 0;
-    job.startedMs = 0;
-  }
-  persist(job);
-  return true;
+  return commit(
+      job,
+      [](JobRecorded& r) {
+        if (r.state == JobState::Cancelled) return false;
+        r.state = JobState::Queued;
+        r.startedMs = 0;
+        return true;
+      },
+      [](Job& j) {
+        j.active = false;
+        j.stepsDone = 0;
+      });
 }
 
 WorkerJob::Outcome JobStore::execute(const std::shared_ptr<Job>& jobPtr, JobContext& context) {
@@ -607,19 +637,24 @@ WorkerJob::Outcome JobStore::execute(const std::shared_ptr<Job>& jobPtr, JobCont
   const fs::path dir = jobDir(job.id);
   const int perFrame = Renderer::renderSteps(spec.request);
   const bool sequence = spec.kind == "sequence";
-  {
-    std::lock_guard lock(mutex_);
-    if (job.state != JobState::Queued || job.removed) return {};  // cancelled while it waited
-    job.state = JobState::Running;
-    job.active = true;
-    job.startedMs = nowUnixMs();
-    job.stepsDone = job.runStepsStart = 0;
-    job.runStart = Clock::now();
-  }
-  persist(job);
+  const int64_t now = nowUnixMs();
+  const bool started = commit(
+      job,
+      [&](JobRecorded& r) {
+        if (r.state != JobState::Queued) return false;  // cancelled while it waited
+        r.state = JobState::Running;
+        r.startedMs = now;
+        return true;
+      },
+      [](Job& j) {
+        j.active = true;
+        j.stepsDone = j.runStepsStart = 0;
+        j.runStart = Clock::now();
+      });
+  if (!started) return {};
   auto cancelled = [&] {
     std::lock_guard lock(mutex_);
-    return job.state == JobState::Cancelled;
+    return job.rec.state == JobState::Cancelled;
   };
 
   bool interrupted = false;  // the worker is stopping or its device failed
@@ -722,11 +757,7 @@ WorkerJob::Outcome JobStore::execute(const std::shared_ptr<Job>& jobPtr, JobCont
   std::error_code ec;
   const uint64_t bytes = fs::file_size(dir / spec.resultName(), ec);
   if (ec) return failWith(makeError(ErrorKind::Io, "the result file is gone: " + ec.message()));
-  {
-    std::lock_guard lock(mutex_);
-    job.resultBytes = bytes;
-  }
-  if (!finish(job, JobState::Succeeded, "")) return windDownCancelled();
+  if (!finish(job, JobState::Succeeded, "", bytes)) return windDownCancelled();
   return {};
 }
 

@@ -71,7 +71,8 @@ struct JobStoreOptions {
   std::function<void(const std::string& id, int done, int total)> afterStep;
 };
 
-struct Job;  // jobs.cpp
+struct Job;          // jobs.cpp
+struct JobRecorded;  // jobs.cpp
 
 class JobStore {
  public:
@@ -120,10 +121,14 @@ class JobStore {
   Status open();  // creates the directory and takes its lock (mutex_ held)
   void load();
   nlohmann::ordered_json statusLocked(const Job& job) const;
-  void persist(Job& job);
+  // Writes job.json as `change` makes the job's record, then changes it in memory (and runs
+  // `alsoInMemory`, under the lock): a state a client can see is on disk first. `change` returns
+  // false to leave everything as it is (commit then returns false too); empty: rewrite as it is.
+  bool commit(Job& job, const std::function<bool(JobRecorded&)>& change,
+              const std::function<void(Job&)>& alsoInMemory = {});
   WorkerJob::Outcome execute(const std::shared_ptr<Job>& job, JobContext& context);
   // The job's end (false: it was cancelled meanwhile, nothing changed).
-  bool finish(Job& job, JobState state, const std::string& error);
+  bool finish(Job& job, JobState state, const std::string& error, uint64_t resultBytes = 0);
   bool requeue(Job& job);  // back to queued after an interruption (false: cancelled meanwhile)
   std::filesystem::path jobDir(const std::string& id) const { return options_.dir / id; }
   double secondsLeftLocked(const Job& job) const;
