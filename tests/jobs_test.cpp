@@ -790,3 +790,90 @@ TEST(Jobs, TarWriterMatchesGnuTar) {
   EXPECT_FALSE(tarHeader(std::string(101, 'n'), 1).ok());
   EXPECT_FALSE(tarHeader("", 1).ok());
 }
+
+TEST(Jobs, ADeviceFailureInAJobRecreatesTheDeviceAndRunsTheJobAgain) {
+  const fs::path dir = freshResultsDir();
+  std::atomic<int> jobFailuresLeft{1};
+  Service::Hooks hooks;
+  hooks.beforeRender = [&](const RenderRequest& r) -> Status {
+    if (r.camera.kind == "cubemap" && jobFailuresLeft.fetch_sub(1) > 0)
+      return makeError(ErrorKind::DeviceLost, "injected device loss in a job");
+    return {};
+  };
+  Running s(testConfig(dir), hooks);
+  auto c = s.client();
+  const std::string once = submit(c, kClearCube);
+  EXPECT_EQ(waitFinished(c, once)["state"], "succeeded");
+  // A job whose renders always lose the device fails, after a few attempts, saying why.
+  jobFailuresLeft = 1000;
+  const std::string always = submit(c, kClearCube);
+  const json failed = waitFinished(c, always);
+  EXPECT_EQ(failed["state"], "failed");
+  EXPECT_NE(failed.value("error", "").find("injected device loss"), std::string::npos) << failed.dump();
+  auto r = c.Get("/v1/jobs/" + always + "/result");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 409);
+  EXPECT_EQ(filesIn(dir / always), std::set<std::string>{"job.json"});
+  EXPECT_EQ(json::parse(readText(dir / always / "job.json"))["state"], "failed");
+  // The service recovers.
+  jobFailuresLeft = 0;
+  const std::string after = submit(c, kClearCube);
+  EXPECT_EQ(waitFinished(c, after)["state"], "succeeded");
+}
+
+TEST(Jobs, ADeviceFailureInAFrameServedBetweenStepsRequeuesTheJob) {
+  const fs::path dir = freshResultsDir();
+  std::atomic<RenderWorker*> worker{nullptr};
+  std::atomic<bool> failFrame{true};
+  std::mutex m;
+  std::vector<int> steps;
+  Service::Hooks hooks;
+  hooks.beforeRender = [&](const RenderRequest& r) -> Status {
+    if (r.camera.kind == "perspective" && failFrame.exchange(false))
+      return makeError(ErrorKind::DeviceLost, "injected device loss in a frame");
+    return {};
+  };
+  hooks.afterJobStep = [&](const std::string&, int done, int) {
+    {
+      std::lock_guard lock(m);
+      steps.push_back(done);
+    }
+    // At the job's first step, until the frame waits: it is then served (and fails) right here.
+    if (steps.size() == 1) eventually([&] { return worker.load() && worker.load()->gauges().queued >= 1; });
+  };
+  Running s(testConfig(dir), hooks);
+  worker = &s.service().worker();
+  auto c = s.client();
+  const std::string id = submit(c, kClearCube);
+  waitState(c, id, "running");
+  auto frame = c.Post("/v1/render", kSmallRender, "application/json");
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(frame->status, 500);
+  EXPECT_EQ(jsonOf(frame)["kind"], "device lost");
+  // The job stopped at that step, went back to the queue and ran again on the new device.
+  const json done = waitFinished(c, id);
+  EXPECT_EQ(done["state"], "succeeded");
+  {
+    std::lock_guard lock(m);
+    EXPECT_EQ(steps, (std::vector<int>{1, 1, 2, 3, 4, 5, 6}));
+  }
+  auto again = c.Post("/v1/render", kSmallRender, "application/json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 200);
+  auto metrics = c.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_NE(metrics->body.find("cumulus_device_recreations_total 1\n"), std::string::npos);
+}
+
+TEST(Jobs, TwoServersCannotShareAResultsDirectory) {
+  const fs::path dir = freshResultsDir();
+  Running first(testConfig(dir));
+  auto c = first.client();
+  submit(c, kClearFrame);  // creates the directory and takes its lock
+  auto second = Service::create(testConfig(dir), testRenderer(), {});
+  auto bound = second->bind();
+  ASSERT_FALSE(bound.ok()) << "two servers use " << dir;
+  EXPECT_NE(bound.error().message.find(dir.string()), std::string::npos) << bound.error().message;
+  EXPECT_NE(bound.error().message.find("--results-dir"), std::string::npos) << bound.error().message;
+  second->shutdown();
+}
