@@ -665,6 +665,12 @@ TEST(PlanWork, BadParametersAreNamed) {
   auto late = planWork(WorkKind::Sequence, base, 10, 2e6);
   ASSERT_FALSE(late.ok());
   EXPECT_NE(late.error().message.find("time_step_s"), std::string::npos);
+  auto beforeZero = planWork(WorkKind::Sequence, base, 2, -1.0);  // time_s 0, then -1
+  ASSERT_FALSE(beforeZero.ok());
+  base.clouds.time_s = 5.0;
+  auto backwards = planWork(WorkKind::Sequence, base, 3, -2.0);
+  ASSERT_TRUE(backwards.ok());
+  EXPECT_EQ((*backwards)[2].clouds.time_s, 1.0);
   base.output.width = 4000;  // too large a cube face
   auto big = planWork(WorkKind::Cubemap, base);
   ASSERT_FALSE(big.ok());

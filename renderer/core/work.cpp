@@ -38,8 +38,10 @@ Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& 
   if (frames < 1 || frames > kMaxSequenceFrames)
     return makeError(ErrorKind::InvalidArgument, "frames must be an integer in [1, " + std::to_string(kMaxSequenceFrames) + "]");
   constexpr double kMaxTime_s = 1e7;  // clouds.time_s's range
-  if (!std::isfinite(timeStep_s) || timeStep_s < 0.0 || base.clouds.time_s + (frames - 1) * timeStep_s > kMaxTime_s)
-    return makeError(ErrorKind::InvalidArgument, "time_step_s must be >= 0 and keep clouds.time_s of the last frame <= 1e7");
+  const double last_s = base.clouds.time_s + (frames - 1) * timeStep_s;
+  if (!std::isfinite(timeStep_s) || last_s < 0.0 || last_s > kMaxTime_s)
+    return makeError(ErrorKind::InvalidArgument,
+                     "time_step_s must keep every frame's clouds.time_s (time_s + i x time_step_s) in [0, 1e7]");
   std::vector<RenderRequest> out(size_t(frames), base);
   for (int i = 0; i < frames; ++i) out[size_t(i)].clouds.time_s = base.clouds.time_s + i * timeStep_s;
   return out;

@@ -19,7 +19,8 @@ inline constexpr int kMaxSequenceFrames = 10000;
 
 // The requests to render, in order. Panorama and cube map set camera.kind and derive
 // output.height from output.width (2:1, and 6 faces); a sequence gives `frames` requests with
-// clouds.time_s + i * timeStep_s. Errors name the offending parameter ("frames", "time_step_s",
+// clouds.time_s + i * timeStep_s (a negative step runs time backwards; every frame's time must
+// stay in clouds.time_s's range). Errors name the offending parameter ("frames", "time_step_s",
 // or the request field the kind makes invalid).
 Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& request, int frames = 1,
                                             double timeStep_s = 0.0);

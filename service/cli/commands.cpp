@@ -39,7 +39,7 @@ commands:
       --repeat N               render N times and print median timings (implies --timings)
       --kind K                 frame (default: what camera.kind says), panorama (equirect),
                                cubemap, or sequence: --frames N images BASE_0000.exr ... with
-                               clouds.time_s advancing by --time-step S seconds (default 1)
+                               clouds.time_s advancing by --time-step S seconds (default 1; may be negative)
       A progress bar is drawn on stderr when it is a terminal (not with --quiet).
   precompute [SCENE.json]      fill the LUT cache: the scene's atmosphere (default: Earth) and
                                the reference particle; prints the time of each table and order
