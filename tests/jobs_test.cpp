@@ -19,6 +19,7 @@
 
 #include "common/files.hpp"
 #include "gpu_fixture.hpp"
+#include "service_fixture.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
 #include "service/server/openapi.hpp"
@@ -33,7 +34,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const std::string kLutCache = (fs::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
 // Every wait of a test on the service ends after this long: a failure, never a hang.
 constexpr auto kPatience = 120s;
 
@@ -45,61 +45,9 @@ fs::path freshResultsDir() {
   return dir;
 }
 
-ServerConfig testConfig(const fs::path& resultsDir) {
-  ServerConfig c;
-  c.port = 0;
-  c.cacheDir = kLutCache;
-  c.maxBodyBytes = 64 * 1024;
-  c.maxPixels = 1280 * 720;
-  c.quiet = true;
-  c.resultsDir = resultsDir.string();
-  return c;
-}
-
-RendererOptions testRenderer() {
-  RendererOptions r;
-  r.vulkan = test::validatedOptions();
-  r.cacheDir = kLutCache;
-  return r;
-}
-
-// A Service serving on its own thread for the lifetime of the object; on destruction (a graceful
-// shutdown) the worker's validation messages fail the test.
-class Running {
- public:
-  explicit Running(const ServerConfig& config, Service::Hooks hooks = {}) {
-    svc_ = Service::create(config, testRenderer(), std::move(hooks));
-    auto port = svc_->bind();
-    if (!port) {
-      ADD_FAILURE() << port.error().message;
-      return;
-    }
-    port_ = *port;
-    thread_ = std::thread([this] { svc_->run(); });
-    for (int i = 0; i < 600; ++i) {
-      auto r = client().Get("/readyz");
-      if (r && r->status == 200) return;
-      std::this_thread::sleep_for(50ms);
-    }
-    ADD_FAILURE() << "the service did not become ready in 30 s";
-  }
-  ~Running() {
-    svc_->shutdown();
-    if (thread_.joinable()) thread_.join();
-    for (const auto& m : svc_->worker().validationMessages()) ADD_FAILURE() << "validation: " << m;
-  }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port_);
-    c.set_read_timeout(120, 0);
-    return c;
-  }
-  Service& service() { return *svc_; }
-
- private:
-  std::unique_ptr<Service> svc_;
-  int port_ = 0;
-  std::thread thread_;
-};
+ServerConfig testConfig(const fs::path& resultsDir) { return cumulus::test::serviceConfig(resultsDir); }
+RendererOptions testRenderer() { return cumulus::test::serviceRenderer(); }
+using Running = cumulus::test::RunningService;
 
 json jsonOf(const httplib::Result& r) {
   if (!r) return {};

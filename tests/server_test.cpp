@@ -20,6 +20,7 @@
 #include "core/request.hpp"
 #include "core/version.hpp"
 #include "gpu_fixture.hpp"
+#include "service_fixture.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
 #include "service/server/openapi.hpp"
@@ -33,65 +34,12 @@ using ojson = nlohmann::ordered_json;
 
 namespace {
 
-const std::string kLutCache = (fs::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+const std::string& kLutCache = cumulus::test::serviceLutCache();
 const std::string kSmallPng = R"({"output":{"width":64,"height":36,"format":"png"}})";
 
-ServerConfig testConfig() {
-  ServerConfig c;
-  c.port = 0;  // any free port
-  c.cacheDir = kLutCache;
-  c.maxBodyBytes = 64 * 1024;
-  c.maxPixels = 1280 * 720;
-  c.quiet = true;
-  return c;
-}
-
-RendererOptions testRenderer() {
-  RendererOptions r;
-  r.vulkan = test::validatedOptions();
-  r.cacheDir = kLutCache;
-  return r;
-}
-
-// A Service serving on its own thread for the lifetime of the object.
-class Running {
- public:
-  explicit Running(ServerConfig config = testConfig(), Service::Hooks hooks = {}) {
-    svc_ = Service::create(config, testRenderer(), std::move(hooks));
-    auto port = svc_->bind();
-    if (!port) {
-      ADD_FAILURE() << port.error().message;
-      return;
-    }
-    port_ = *port;
-    thread_ = std::thread([this] { svc_->run(); });
-    waitReady();
-  }
-  ~Running() {
-    svc_->shutdown();
-    if (thread_.joinable()) thread_.join();
-  }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port_);
-    c.set_read_timeout(60, 0);
-    return c;
-  }
-  int port() const { return port_; }
-  Service& service() { return *svc_; }
-  void waitReady() {
-    for (int i = 0; i < 600; ++i) {
-      auto r = client().Get("/readyz");
-      if (r && r->status == 200) return;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    ADD_FAILURE() << "the service did not become ready in 30 s";
-  }
-
- private:
-  std::unique_ptr<Service> svc_;
-  int port_ = 0;
-  std::thread thread_;
-};
+ServerConfig testConfig() { return cumulus::test::serviceConfig(); }
+RendererOptions testRenderer() { return cumulus::test::serviceRenderer(); }
+using Running = cumulus::test::RunningService;
 
 httplib::Result render(httplib::Client& c, const std::string& body, const std::string& accept = "") {
   httplib::Headers h;

@@ -62,6 +62,7 @@ struct RequestContext {
   Clock::time_point start;
   std::string id;
   std::string route;  // a kRoutes path or "unmatched": bounded metric labels
+  bool counted = false;  // in cumulus_http_requests_total
 };
 thread_local RequestContext tRequest;
 std::atomic<uint64_t> gNextRequestId{1};
@@ -299,14 +300,24 @@ void Service::setUpRoutes() {
     sendError(res, 500, "internal error: " + what);
   });
 
-  svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+  // Counted before the response is written (httplib calls the logger only after it is sent): a
+  // client that reads /metrics after its answer then always sees its request counted. The
+  // logger counts what did not pass here.
+  auto count = [this](const httplib::Request& req, const httplib::Response& res) {
+    if (tRequest.counted) return;
     if (tRequest.id.empty()) {  // httplib refused the request before routing (unparsable)
       tRequest.start = Clock::now();
       tRequest.id = toHex64(gNextRequestId.fetch_add(1)).substr(8);
       tRequest.route = "unmatched";
     }
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - tRequest.start).count();
     metrics_.countRequest(tRequest.route, req.method.substr(0, 16), res.status);
+    tRequest.counted = true;
+  };
+  svr.set_post_routing_handler([count](const httplib::Request& req, httplib::Response& res) { count(req, res); });
+
+  svr.set_logger([this, count](const httplib::Request& req, const httplib::Response& res) {
+    count(req, res);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - tRequest.start).count();
     if (!config_.quiet) {
       const size_t bytes = res.body.empty() ? res.content_length_ : res.body.size();  // a streamed file: its length
       ojson line = {{"event", "request"},       {"id", tRequest.id},     {"method", req.method.substr(0, 16)},
@@ -316,6 +327,7 @@ void Service::setUpRoutes() {
       std::fprintf(stderr, "%s\n", line.dump(-1, ' ', false, json::error_handler_t::replace).c_str());
     }
     tRequest.id.clear();
+    tRequest.counted = false;
   });
 
   svr.Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
