@@ -1,9 +1,10 @@
 # Cumulus render service: multi-stage image on debian:bookworm-slim.
 #   build stage:   compilers and -dev packages (docker/packages-build.txt) plus the runtime list
 #                  (lavapipe is needed to precompute the tables), a Release build of cumulus and
-#                  cumulus-server, then `cumulus precompute` fills the LUT cache (~40-55 s).
-#   runtime stage: docker/packages-runtime.txt only, the two binaries, the precomputed cache;
-#                  a non-root user, 0.0.0.0:8080, a health check, tini as PID 1.
+#                  cumulus-server, then `cumulus precompute` fills the LUT cache (~45-85 s on 2
+#                  cores) and a few renders fill Mesa's shader cache.
+#   runtime stage: docker/packages-runtime.txt (plus the three packages named below), the two
+#                  binaries, both caches; a non-root user, 0.0.0.0:8080, a health check, tini.
 # Build from the repository root (see docker/README.md):
 #   podman build --format docker -f docker/Dockerfile -t cumulus .
 #   docker build -f docker/Dockerfile -t cumulus .
@@ -85,7 +86,8 @@ EXPOSE 8080
 
 # Readiness, not mere liveness: "healthy" once the device is up and the tables are loaded.
 # The probe is bash's /dev/tcp (bash, grep and timeout are in every Debian image), so the image
-# needs no HTTP client such as curl and its dependencies.
+# needs no HTTP client such as curl and its dependencies. It reads the port from CUMULUS_PORT:
+# change the port with that variable rather than --port.
 HEALTHCHECK --interval=10s --timeout=5s --start-period=60s --retries=3 \
   CMD ["/bin/bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/${CUMULUS_PORT:-8080} && printf 'GET /readyz HTTP/1.0\\r\\nHost: localhost\\r\\n\\r\\n' >&3 && timeout 4 head -n 1 <&3 | grep -q ' 200 '"]
 
