@@ -3,7 +3,7 @@
 #                  (lavapipe is needed to precompute the tables), a Release build of cumulus and
 #                  cumulus-server, then `cumulus precompute` fills the LUT cache (~45-85 s on 2
 #                  cores) and a few renders fill Mesa's shader cache.
-#   runtime stage: docker/packages-runtime.txt (plus the three packages named below), the two
+#   runtime stage: docker/packages-runtime.txt (plus the two packages named below), the two
 #                  binaries, both caches; a non-root user, 0.0.0.0:8080, a health check, tini.
 # Build from the repository root (see docker/README.md):
 #   podman build --format docker -f docker/Dockerfile -t cumulus .
@@ -56,14 +56,12 @@ ENV DEBIAN_FRONTEND=noninteractive
 COPY docker/packages-runtime.txt /tmp/packages/
 # Besides the shared runtime list, named here:
 #   tini                PID 1 that forwards SIGTERM to the server and reaps zombies (container-only)
-#   libcpp-httplib0.11  cumulus-server's HTTP library (a shared library in Debian); missing from
-#                       packages-runtime.txt, which predates the server
 #   python3-minimal     satisfies mesa-vulkan-drivers' "python3 | python3-minimal" (a helper script
 #                       nothing here runs) without python3's standard library
 RUN sed -e 's/#.*//' /tmp/packages/packages-runtime.txt > /tmp/packages/all \
  && apt-get update \
  && xargs -a /tmp/packages/all apt-get install -y --no-install-recommends \
-      tini libcpp-httplib0.11 python3-minimal \
+      tini python3-minimal \
  && rm -rf /var/lib/apt/lists/* /tmp/packages
 
 # A fixed uid/gid so that Kubernetes' runAsNonRoot can verify it without a user name lookup.
