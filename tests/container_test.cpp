@@ -18,6 +18,7 @@
 
 #include "core/renderer.hpp"
 #include "core/request.hpp"
+#include "golden_compare.hpp"
 #include "core/version.hpp"
 #include "image/exr.hpp"
 #include "image/metrics.hpp"
@@ -26,11 +27,6 @@ namespace fs = std::filesystem;
 using namespace cumulus;
 
 namespace {
-
-// As golden_test.cpp: the few solar-disk pixels are clamped before comparing, and 5e-4 relative
-// RMSE admits another conforming device while catching a 1 % change of the aerosol density.
-constexpr float kCompareClamp = 4.0f;
-constexpr double kGoldenRelativeRmse = 5e-4;
 
 struct Case {
   const char* golden;  // tests/golden/<golden>.exr
@@ -92,11 +88,6 @@ image::FloatImage renderOnHost(const Case& c) {
   return out.ok() ? out->image : image::FloatImage();
 }
 
-image::FloatImage clamped(image::FloatImage img) {
-  for (float& v : img.rgba) v = std::min(v, kCompareClamp);
-  return img;
-}
-
 class Container : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -137,20 +128,9 @@ void checkCase(const Case& c) {
   auto expected = image::readExr(golden);
   ASSERT_TRUE(expected.ok()) << "missing golden " << golden << " (run with CUMULUS_UPDATE_GOLDENS=1 to create it): "
                              << expected.error().message;
-  auto m = image::compare(clamped(*img), clamped(*expected));
-  ASSERT_TRUE(m.ok()) << m.error().message;
-  std::printf("%s: %dx%d in %.0f ms (X-Render-Time-Ms %s); against the host's golden: relative RMSE %.3g, max error %.3g\n",
-              c.golden, img->width, img->height, ms, res->get_header_value("X-Render-Time-Ms").c_str(),
-              m->relativeRmse, m->maxAbsError);
-  if (m->relativeRmse > kGoldenRelativeRmse) {
-    const fs::path out(CUMULUS_TEST_OUT_DIR);
-    fs::create_directories(out);
-    (void)image::writeExr(out / (std::string(c.golden) + ".actual.exr"), *img, image::ExrPixelType::Float, {});
-    (void)image::writeExr(out / (std::string(c.golden) + ".diff.exr"),
-                          image::diffImage(clamped(*img), clamped(*expected)), image::ExrPixelType::Float, {});
-    ADD_FAILURE() << c.golden << ": the server's image differs from the host's golden: relative RMSE "
-                  << m->relativeRmse << " > " << kGoldenRelativeRmse << "; actual and diff written to " << out;
-  }
+  std::printf("%s: %dx%d in %.0f ms (X-Render-Time-Ms %s), against the host's golden:\n", c.golden, img->width,
+              img->height, ms, res->get_header_value("X-Render-Time-Ms").c_str());
+  test::expectMatchesGolden(c.golden, *img, *expected);
 }
 
 TEST_F(Container, IsAliveAndReady) {

@@ -13,6 +13,7 @@
 #include "core/environment.hpp"
 #include "core/output.hpp"
 #include "core/renderer.hpp"
+#include "golden_compare.hpp"
 #include "gpu_fixture.hpp"
 #include "image/exr.hpp"
 #include "image/metrics.hpp"
@@ -22,16 +23,8 @@ namespace cumulus {
 namespace {
 
 constexpr int kWidth = 160, kHeight = 90;
-// Radiance above this is clamped in both images before comparing: only the 1-2 pixels of the
-// solar disk (~2e4) exceed it, and whether a pixel straddling the disk's edge counts as inside
-// may differ on other devices; the sky itself peaks near 1.
-constexpr float kCompareClamp = 4.0f;
-// lavapipe reproduces its goldens bit for bit (run to run, same build). Another conforming
-// float device differs from the exact result by about what lavapipe does, which
-// atmosphere_gpu_test bounds at ~2e-4 worst per texel (far less as an RMS); 5e-4 relative RMSE
-// admits that, and still catches a 1 % change of the aerosol density (1.0e-3, checked by
-// GoldenSky.ToleranceDetectsSmallModelChanges).
-constexpr double kGoldenRelativeRmse = 5e-4;
+using test::clamped;
+using test::kGoldenRelativeRmse;
 
 std::filesystem::path sceneDir() { return std::filesystem::path(CUMULUS_GOLDEN_DIR).parent_path() / "scenes"; }
 
@@ -70,11 +63,6 @@ image::FloatImage render(const RenderRequest& request) {
   return out.ok() ? out->image : image::FloatImage();
 }
 
-image::FloatImage clamped(image::FloatImage img) {
-  for (float& v : img.rgba) v = std::min(v, kCompareClamp);
-  return img;
-}
-
 glm::dvec3 at(const image::FloatImage& img, int x, int y) {
   const float* p = img.pixel(x, y);
   return {p[0], p[1], p[2]};
@@ -93,18 +81,7 @@ void checkGolden(const std::string& name, const image::FloatImage& actual, doubl
   auto expected = image::readExr(golden);
   ASSERT_TRUE(expected.ok()) << "missing golden " << golden << " (run with CUMULUS_UPDATE_GOLDENS=1 to create it): "
                              << expected.error().message;
-  auto m = image::compare(clamped(actual), clamped(*expected));
-  ASSERT_TRUE(m.ok()) << m.error().message;
-  std::printf("%s: relative RMSE %.3g, PSNR %.1f dB, max error %.3g\n", name.c_str(), m->relativeRmse, m->psnr_db,
-              m->maxAbsError);
-  if (m->relativeRmse > tolerance) {
-    const std::filesystem::path out(CUMULUS_TEST_OUT_DIR);
-    (void)image::writeExr(out / (name + ".actual.exr"), actual, image::ExrPixelType::Float, {});
-    (void)image::writeExr(out / (name + ".diff.exr"), image::diffImage(clamped(actual), clamped(*expected)),
-                          image::ExrPixelType::Float, {});
-    ADD_FAILURE() << name << " differs from its golden: relative RMSE " << m->relativeRmse << " > " << tolerance
-                  << "; actual and diff written to " << out;
-  }
+  test::expectMatchesGolden(name, actual, *expected, tolerance);
 }
 
 // The view direction's pixel for a compass direction, when it is in view (test helper).
