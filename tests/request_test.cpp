@@ -675,6 +675,12 @@ TEST(PlanWork, BadParametersAreNamed) {
   auto big = planWork(WorkKind::Cubemap, base);
   ASSERT_FALSE(big.ok());
   EXPECT_NE(big.error().message.find("output.width"), std::string::npos);
+  base.output.width = 256;
+  base.camera.kind = "cubemap";
+  auto contradiction = planWork(WorkKind::Panorama, base);
+  ASSERT_FALSE(contradiction.ok());
+  EXPECT_NE(contradiction.error().message.find("camera.kind"), std::string::npos);
+  EXPECT_TRUE(planWork(WorkKind::Cubemap, base).ok());
   EXPECT_FALSE(parseWorkKind("timelapse").ok());
   EXPECT_EQ(parseWorkKind("sequence").value(), WorkKind::Sequence);
 }

@@ -26,9 +26,15 @@ Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& 
                                                      toString(kind));
   RenderRequest base = request;
   if (kind == WorkKind::Panorama || kind == WorkKind::Cubemap) {
+    // A request that asks for the other environment map contradicts the kind (as the jobs API
+    // rules); a perspective one (the default) is turned into the kind's.
+    const char* forced = kind == WorkKind::Panorama ? "equirect" : "cubemap";
+    if (request.camera.kind != "perspective" && request.camera.kind != forced)
+      return makeError(ErrorKind::InvalidArgument, std::string("camera.kind must be \"") + forced +
+                                                       "\" (or left out) for a " + toString(kind));
     // Through the parser, so the environment map's size rules and errors are the request's own.
     nlohmann::json body = canonicalJson(request);
-    body["camera"]["kind"] = kind == WorkKind::Panorama ? "equirect" : "cubemap";
+    body["camera"]["kind"] = forced;
     body["output"].erase("height");
     ParseOutcome parsed = parseRequest(body);
     if (!parsed.ok()) return makeError(ErrorKind::InvalidArgument, parsed.describe());

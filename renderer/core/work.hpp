@@ -17,7 +17,8 @@ Result<WorkKind> parseWorkKind(const std::string& name);
 
 inline constexpr int kMaxSequenceFrames = 10000;
 
-// The requests to render, in order. Panorama and cube map set camera.kind and derive
+// The requests to render, in order. Panorama and cube map set camera.kind (a request naming the
+// other environment map is an error on camera.kind) and derive
 // output.height from output.width (2:1, and 6 faces); a sequence gives `frames` requests with
 // clouds.time_s + i * timeStep_s (a negative step runs time backwards; every frame's time must
 // stay in clouds.time_s's range). Errors name the offending parameter ("frames", "time_step_s",

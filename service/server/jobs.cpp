@@ -24,7 +24,6 @@ using ojson = nlohmann::ordered_json;
 
 namespace {
 
-constexpr const char* kKinds[] = {"frame", "panorama", "cubemap", "sequence"};
 constexpr double kMaxTime_s = 1e7;   // clouds.time_s's range is [0, 1e7]
 constexpr int kMaxDeviceFailures = 3;  // a job whose own renders lose the device this often fails
 
@@ -123,8 +122,7 @@ JobSpecOutcome parseJobSpec(const json& body, int64_t maxPixels) {
   const std::string kindRule = R"(must be one of "frame", "panorama", "cubemap", "sequence")";
   if (!body.contains("kind")) {
     errors.push_back({"kind", "is required; " + kindRule});
-  } else if (!body["kind"].is_string() ||
-             std::none_of(std::begin(kKinds), std::end(kKinds), [&](const char* k) { return body["kind"] == k; })) {
+  } else if (!body["kind"].is_string() || !parseWorkKind(body["kind"].get<std::string>()).ok()) {
     errors.push_back({"kind", kindRule});
   } else {
     spec.kind = body["kind"].get<std::string>();

@@ -28,6 +28,7 @@
 #include "common/result.hpp"
 #include "core/output.hpp"
 #include "core/request.hpp"
+#include "core/work.hpp"
 #include "service/server/metrics.hpp"
 #include "service/server/worker.hpp"
 
@@ -54,7 +55,7 @@ struct JobSpec {
   const char* resultMediaType() const;
 };
 
-inline constexpr int kMaxJobFrames = 10000;
+inline constexpr int kMaxJobFrames = kMaxSequenceFrames;  // the CLI's limit too
 
 struct JobSpecOutcome {
   JobSpec spec;
