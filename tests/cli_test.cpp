@@ -318,6 +318,10 @@ TEST_F(Cli, RenderKindsWriteEnvironmentMapsAndSequences) {
   EXPECT_EQ(outputs(), (std::vector<std::string>{"pano.exr", "s.json", "seq_0000.png", "seq_0001.png", "seq_0002.png"}));
   // Not a terminal: no progress bar in the captured stderr.
   EXPECT_FALSE(contains(seq.err, "steps")) << seq.err;
+  // A sequence of one frame is still named as a sequence.
+  const RunResult one = run({"render", "s.json", "--kind", "sequence", "--frames", "1", "--format", "png", "-o", "one"});
+  ASSERT_EQ(one.exitCode, 0) << one.describe();
+  EXPECT_TRUE(fs::exists(path("one_0000.png")));
 }
 
 TEST_F(Cli, RenderKindErrorsAreUsageErrors) {
@@ -326,6 +330,7 @@ TEST_F(Cli, RenderKindErrorsAreUsageErrors) {
            {"render", "s.json", "--kind", "timelapse"},
            {"render", "s.json", "--kind", "panorama", "--frames", "2"},
            {"render", "s.json", "--kind", "sequence", "--frames", "0"},
+           {"render", "s.json", "--kind", "sequence", "--frames", "99999999999999999999"},
            {"render", "s.json", "--kind", "sequence", "--frames", "2", "--repeat", "2"},
        }) {
     const RunResult r = run(args);

@@ -136,6 +136,7 @@ TEST(Environment, ResamplingKeepsAConstantAndTheWrapColumns) {
   const image::FloatImage pano = env::resampleLatLong(strip, 32, 16);
   for (size_t i = 0; i < pano.rgba.size(); i += 4) {
     ASSERT_FLOAT_EQ(pano.rgba[i], 0.25f);
+    ASSERT_FLOAT_EQ(pano.rgba[i + 1], 0.5f);
     ASSERT_FLOAT_EQ(pano.rgba[i + 2], 2.0f);
   }
   // Longitude +180 and -180 deg (the first and last columns) are the same directions.
@@ -149,7 +150,8 @@ TEST(Environment, PanoramaFaceSizeIsNoCoarserThanThePanorama) {
   for (int width : {4, 256, 1000, 4096}) {
     const int n = env::panoramaFaceSize(width);
     EXPECT_LE(2.0 / (n - 1), 2.0 * kPi / (width - 1)) << width;
-    EXPECT_GT(2.0 / (n - 2), 2.0 * kPi / (width - 1)) << width << ": not needlessly finer";
+    if (n > 2) EXPECT_GT(2.0 / (n - 2), 2.0 * kPi / (width - 1)) << width << ": not needlessly finer";
+    else EXPECT_EQ(width, 4) << "the smallest face only for the smallest panorama";
   }
 }
 

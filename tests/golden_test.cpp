@@ -574,6 +574,28 @@ TEST(GoldenEnvironment, PanoramaOfTheDefaultScene) {
   EXPECT_EQ(envmapOfFile(req, pano), image::ExrEnvmap::LatLong);
 }
 
+// The step hook may render other requests between the faces (the service serves waiting frames
+// there): the cube map must come out the same, bit for bit, as the faces share host work that
+// another request would otherwise displace.
+TEST(GoldenEnvironment, FramesRenderedBetweenTheFacesChangeNothing) {
+  const RenderRequest req = environmentScene("cubemap", 32);
+  const image::FloatImage plain = render(req);
+  const size_t plainParticles = renderer().lastParticleCount();
+  ASSERT_GT(plainParticles, 0u);
+  const RenderRequest other = loadScene("clouds_noon");
+  int interleaved = 0;
+  auto out = renderer().render(req, [&](int, int) {
+    EXPECT_TRUE(renderer().render(other).ok());
+    ++interleaved;
+    return true;
+  });
+  ASSERT_TRUE(out.ok()) << out.error().message;
+  test::expectNoValidationMessages(renderer().context());
+  EXPECT_EQ(interleaved, 6);
+  EXPECT_EQ(out->image.rgba, plain.rgba);
+  EXPECT_EQ(renderer().lastParticleCount(), plainParticles);
+}
+
 // OpenEXR's own tool reads both layouts as we mean them: exrenvmap turns our panorama into a cube
 // map, which must match the cube map we render of the same scene (a face turned, flipped or out of
 // order would differ by the sky-to-cloud contrast, tens of per cent).

@@ -636,20 +636,21 @@ TEST(PlanWork, KindsSetTheCameraAndSequencesStepTime) {
   base.clouds.time_s = 10.0;
   auto pano = planWork(WorkKind::Panorama, base);
   ASSERT_TRUE(pano.ok()) << pano.error().message;
-  ASSERT_EQ(pano->size(), 1u);
-  EXPECT_EQ(pano->front().camera.kind, "equirect");
-  EXPECT_EQ(pano->front().output.height, 128);
+  ASSERT_EQ(pano->frames, 1);
+  EXPECT_EQ(pano->base.camera.kind, "equirect");
+  EXPECT_EQ(pano->base.output.height, 128);
   auto cube = planWork(WorkKind::Cubemap, base);
   ASSERT_TRUE(cube.ok());
-  EXPECT_EQ(cube->front().output.height, 6 * 256);
+  EXPECT_EQ(cube->base.output.height, 6 * 256);
   auto seq = planWork(WorkKind::Sequence, base, 3, 0.5);
   ASSERT_TRUE(seq.ok());
-  ASSERT_EQ(seq->size(), 3u);
-  EXPECT_EQ((*seq)[2].clouds.time_s, 11.0);
-  EXPECT_EQ((*seq)[2].output.height, base.output.height);
+  ASSERT_EQ(seq->frames, 3);
+  EXPECT_EQ(seq->frame(0).clouds.time_s, 10.0);
+  EXPECT_EQ(seq->frame(2).clouds.time_s, 11.0);
+  EXPECT_EQ(seq->frame(2).output.height, base.output.height);
   auto frame = planWork(WorkKind::Frame, base);
   ASSERT_TRUE(frame.ok());
-  EXPECT_EQ(canonicalText(frame->front()), canonicalText(base));
+  EXPECT_EQ(canonicalText(frame->frame(0)), canonicalText(base));
 }
 
 TEST(PlanWork, BadParametersAreNamed) {
@@ -670,7 +671,7 @@ TEST(PlanWork, BadParametersAreNamed) {
   base.clouds.time_s = 5.0;
   auto backwards = planWork(WorkKind::Sequence, base, 3, -2.0);
   ASSERT_TRUE(backwards.ok());
-  EXPECT_EQ((*backwards)[2].clouds.time_s, 1.0);
+  EXPECT_EQ(backwards->frame(2).clouds.time_s, 1.0);
   base.output.width = 4000;  // too large a cube face
   auto big = planWork(WorkKind::Cubemap, base);
   ASSERT_FALSE(big.ok());

@@ -214,6 +214,17 @@ void accumulate(RenderOutput& total, const RenderOutput& step) {
 }
 }  // namespace
 
+bool Renderer::runHook(const StepHook& hook, int done, int total) {
+  // What the hook renders must not displace this render's state: its faces' shared cloud work
+  // and the particle count its caller reads.
+  std::optional<HostClouds> mine = std::move(hostClouds_);
+  const size_t particles = particleCount_;
+  const bool go = hook(done, total);
+  hostClouds_ = std::move(mine);
+  particleCount_ = particles;
+  return go;
+}
+
 Result<RenderOutput> Renderer::renderCubeStrip(const RenderRequest& request, int faceSize, const StepHook& hook) {
   RenderOutput out;
   out.image = image::FloatImage(faceSize, env::kFaceCount * faceSize);
@@ -239,7 +250,7 @@ Result<RenderOutput> Renderer::renderCubeStrip(const RenderRequest& request, int
       std::copy(src, src + size_t(faceSize) * 4, out.image.pixel(0, f * faceSize + row));
     }
     accumulate(out, *face);
-    if (hook && !hook(f + 1, env::kFaceCount) && f + 1 < env::kFaceCount)
+    if (hook && !runHook(hook, f + 1, env::kFaceCount) && f + 1 < env::kFaceCount)
       return makeError(ErrorKind::Cancelled, "cancelled after " + std::to_string(f + 1) + " of 6 cube faces");
   }
   return out;
@@ -263,7 +274,7 @@ Result<RenderOutput> Renderer::render(const RenderRequest& request, const StepHo
     }
   } else {
     out = renderView(request, perspectiveView(request));
-    if (out && hook) hook(1, 1);
+    if (out && hook) runHook(hook, 1, 1);
   }
   if (out) out->wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return out;

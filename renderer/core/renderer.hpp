@@ -101,6 +101,8 @@ class Renderer {
   Status prepareClouds(const RenderRequest& request, const View& view, PhaseClock& phases);
   // The six faces of a cube map of `faceSize` pixels, in OpenEXR's strip.
   Result<RenderOutput> renderCubeStrip(const RenderRequest& request, int faceSize, const StepHook& hook);
+  // Calls the step hook, keeping this render's state across whatever the hook renders.
+  bool runHook(const StepHook& hook, int done, int total);
   std::unique_ptr<vk::Context> ctx_;
   std::unique_ptr<atmosphere::Atmosphere> atmosphere_;
   std::optional<BlobCache> cache_;

@@ -20,7 +20,13 @@ Result<WorkKind> parseWorkKind(const std::string& name) {
   return makeError(ErrorKind::InvalidArgument, "kind must be one of \"frame\", \"panorama\", \"cubemap\", \"sequence\"");
 }
 
-Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& request, int frames, double timeStep_s) {
+RenderRequest WorkPlan::frame(int i) const {
+  RenderRequest r = base;
+  r.clouds.time_s = base.clouds.time_s + i * timeStep_s;
+  return r;
+}
+
+Result<WorkPlan> planWork(WorkKind kind, const RenderRequest& request, int frames, double timeStep_s) {
   if (kind != WorkKind::Sequence && frames != 1)
     return makeError(ErrorKind::InvalidArgument, std::string("frames: only a sequence has more than one frame, not a ") +
                                                      toString(kind));
@@ -40,7 +46,12 @@ Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& 
     if (!parsed.ok()) return makeError(ErrorKind::InvalidArgument, parsed.describe());
     base = parsed.request;
   }
-  if (kind != WorkKind::Sequence) return std::vector<RenderRequest>{base};
+  WorkPlan plan;
+  plan.kind = kind;
+  if (kind != WorkKind::Sequence) {
+    plan.base = std::move(base);
+    return plan;
+  }
   if (frames < 1 || frames > kMaxSequenceFrames)
     return makeError(ErrorKind::InvalidArgument, "frames must be an integer in [1, " + std::to_string(kMaxSequenceFrames) + "]");
   constexpr double kMaxTime_s = 1e7;  // clouds.time_s's range
@@ -48,9 +59,10 @@ Result<std::vector<RenderRequest>> planWork(WorkKind kind, const RenderRequest& 
   if (!std::isfinite(timeStep_s) || last_s < 0.0 || last_s > kMaxTime_s)
     return makeError(ErrorKind::InvalidArgument,
                      "time_step_s must keep every frame's clouds.time_s (time_s + i x time_step_s) in [0, 1e7]");
-  std::vector<RenderRequest> out(size_t(frames), base);
-  for (int i = 0; i < frames; ++i) out[size_t(i)].clouds.time_s = base.clouds.time_s + i * timeStep_s;
-  return out;
+  plan.base = std::move(base);
+  plan.frames = frames;
+  plan.timeStep_s = timeStep_s;
+  return plan;
 }
 
 }  // namespace cumulus

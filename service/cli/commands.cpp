@@ -391,7 +391,9 @@ int cmdRender(const Options& o) {
   if (auto f = o.get("--frames")) {
     char tail;
     if (kind != WorkKind::Sequence) return usageError("--frames is for --kind sequence");
-    if (std::sscanf(f->c_str(), "%d%c", &frames, &tail) != 1) return usageError("--frames must be an integer");
+    long long n = 0;
+    if (std::sscanf(f->c_str(), "%lld%c", &n, &tail) != 1) return usageError("--frames must be an integer");
+    frames = int(std::clamp<long long>(n, 0, kMaxSequenceFrames + 1));  // out of range either way: planWork names it
   }
   if (auto t = o.get("--time-step")) {
     char tail;
@@ -400,34 +402,36 @@ int cmdRender(const Options& o) {
   }
   auto plan = planWork(kind, *request, frames, timeStep_s);
   if (!plan) return usageError(plan.error().message);
-  if (repeat > 1 && plan->size() > 1) return usageError("--repeat is for a single image, not a sequence");
+  const bool sequence = kind == WorkKind::Sequence;
+  if (repeat > 1 && sequence) return usageError("--repeat is for a single image, not a sequence");
   const bool timings = o.has("--timings") || repeat > 1;
   const std::string base = o.get("--output").value_or("cumulus-render");
 
   auto renderer = Renderer::create(rendererOptions(o));
   if (!renderer) return fail(renderer.error());
-  if (plan->size() == 1) {
+  if (!sequence) {
     Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
-    const Timing timing = timeRenders(**renderer, plan->front(), repeat, &out, !o.has("--quiet"));
+    const Timing timing = timeRenders(**renderer, plan->base, repeat, &out, !o.has("--quiet"));
     if (!out) return fail(out.error());
-    if (timings) printTiming(timing, plan->front(), repeat, (*renderer)->context().chosenDevice().name);
-    if (auto s = writeOutputs(plan->front(), out->image, base); !s) return fail(s.error());
+    if (timings) printTiming(timing, plan->base, repeat, (*renderer)->context().chosenDevice().name);
+    if (auto s = writeOutputs(plan->base, out->image, base); !s) return fail(s.error());
     return kExitOk;
   }
   // A sequence: each frame is written as soon as it is rendered, BASE_0000 first.
-  const int steps = Renderer::renderSteps(plan->front());
-  const int total = int(plan->size()) * steps;
+  const int steps = Renderer::renderSteps(plan->base);
+  const int total = plan->frames * steps;
   ProgressBar bar(!o.has("--quiet"));
-  for (size_t i = 0; i < plan->size(); ++i) {
-    auto out = (*renderer)->render((*plan)[i], [&](int done, int) {
-      bar.update(int(i) * steps + done, total);
+  for (int i = 0; i < plan->frames; ++i) {
+    const RenderRequest frameRequest = plan->frame(i);
+    auto out = (*renderer)->render(frameRequest, [&](int done, int) {
+      bar.update(i * steps + done, total);
       return true;
     });
+    bar.finish();  // before any message below, so it does not land on the bar's line
     if (!out) return fail(out.error().withContext("frame " + std::to_string(i)));
     char suffix[16];
-    std::snprintf(suffix, sizeof suffix, "_%04zu", i);
-    bar.finish();
-    if (auto s = writeOutputs((*plan)[i], out->image, base + suffix); !s) return fail(s.error());
+    std::snprintf(suffix, sizeof suffix, "_%04d", i);
+    if (auto s = writeOutputs(frameRequest, out->image, base + suffix); !s) return fail(s.error());
   }
   return kExitOk;
 }
