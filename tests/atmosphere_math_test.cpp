@@ -140,6 +140,66 @@ TEST(SkyView, ZenithMappingRoundTripsAndSplitsAtTheHorizon) {
   }
 }
 
+TEST(SkyView, GroundInTheTableMatchesDirectEvaluation) {
+  // The sky-view table's rows below the horizon hold the air's in-scatter plus the lit ground
+  // seen through it. Looked up between texels (reference table sizes), that must agree with
+  // evaluating the same ray directly: in-scatter and transmittance integrated with 4x the steps
+  // and the ground's radiance at the exact hit point.
+  const gpu::AtmosphereParams g = toGpu(AtmosphereSettings{});
+  const AtmosphereParams atm = widen(g);
+  const LutSizes sizes;
+  const PrecomputedTables t = computePrecomputed(g, sizes);
+  Table skyView(int(sizes.skyView.width), int(sizes.skyView.height));
+  BoundTables b;
+  b.transmittance = &t.transmittance;
+  b.multiscatter = &t.multiscatter;
+  b.irradiance = &t.irradiance;
+  b.skyView = &skyView;
+  TableScope scope(b);
+  // Bilinear interpolation on the reference table (192 x 108; the rows crowd towards the
+  // horizon), where the ground's distance and so the air's share change fastest: measured
+  // 0.8 % worst (0.2 degrees below the horizon) and 0.014 % on average; bounds at about twice
+  // the worst and seven times the mean, far below what a missing or misplaced ground term gives.
+  constexpr double kGroundWorstTolerance = 1.5e-2;
+  constexpr double kGroundMeanTolerance = 1e-3;
+  double worst = 0.0, sum = 0.0;
+  int count = 0;
+  for (double altitude : {2.0, 1500.0, 9000.0})
+    for (double elevation : {63.0, 21.0, 4.0}) {
+      const double r = atm.bottomRadius_m + altitude;
+      const double muSun = std::sin(elevation * ATMO_PI / 180.0);
+      for (int y = 0; y < skyView.height; ++y)
+        for (int x = 0; x < skyView.width; ++x) skyView.at(x, y) = skyViewTexel(atm, r, muSun, IVec2(x, y), size2(&skyView));
+      const Vec3 sunDir = sunDirectionInTablePlane(muSun);
+      const double thetaH = horizonZenithAngle(atm, r);
+      // Directions between texel centres, from straight down to 0.2 degrees below the horizon.
+      for (int i = 0; i < 23; ++i)
+        for (int j = 0; j < 7; ++j) {
+          const double s = (i + 0.37) / 23.0;
+          const double theta = thetaH + 0.0035 + (ATMO_PI - thetaH - 0.0035) * s * s;
+          const double azimuth = ATMO_PI * (j + 0.41) / 7.0;
+          const double mu = std::cos(theta);
+          ASSERT_TRUE(rayIntersectsGround(atm, r, mu));
+          const Vec3 dir(std::sin(theta) * std::cos(azimuth), mu, std::sin(theta) * std::sin(azimuth));
+          const Vec3 pos(0.0, r, 0.0);
+          const double d = distanceToBottomBoundary(atm, r, mu);
+          const ScatteringResult air = integrateScattering(atm, pos, dir, sunDir, 0.0, d, 4 * ATMO_SKYVIEW_STEPS, true);
+          const Vec3 direct = air.radiance + air.transmittance * groundRadiance(atm, normalize(pos + dir * d), sunDir);
+          const Vec3 table = skyViewLookup(atm, r, mu, azimuth, true);
+          for (int c = 0; c < 3; ++c) {
+            const double e = std::abs(table[c] / direct[c] - 1.0);
+            worst = std::max(worst, e);
+            sum += e;
+            ++count;
+          }
+        }
+    }
+  EXPECT_LT(worst, kGroundWorstTolerance);
+  EXPECT_LT(sum / count, kGroundMeanTolerance);
+  std::printf("ground through the sky-view table: worst %.3g %%, mean %.3g %% off direct evaluation\n", 100.0 * worst,
+              100.0 * sum / count);
+}
+
 TEST(SunDisk, DeliversTheSolarIrradiance) {
   // Integrating the disk's radiance over its solid angle gives back the solar irradiance.
   const AtmosphereParams atm = earth();

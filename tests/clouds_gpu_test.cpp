@@ -215,6 +215,48 @@ TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
   }
 }
 
+TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
+  // The proxy the rasterizer draws changes with the camera's distance (lib/particle.glsl): the
+  // bounding box's far faces from inside or near a particle, the silhouette polygon from
+  // further away. Each case matches the ray march pixel by pixel, with both paths; a proxy that
+  // misses pixels or is culled away loses the particle there. The camera is 50 m up, so the
+  // ground cuts nothing.
+  request_.camera.position_m = {0.0, 50.0, 0.0};
+  const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
+  const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
+  const glm::dmat3 axes(right, up, glm::cross(right, up));
+  const Ellipsoid behind{forward * 14.0 + right * 1.0, axes, {3.0, 2.0, 2.5}, 0.6, 2.0};
+  struct Case {
+    const char* name;
+    Ellipsoid e;
+  };
+  const Case cases[] = {
+      {"camera inside", {forward * 1.0, axes, {3.0, 2.5, 4.0}, 0.3, 1.0}},
+      {"inside the box, outside the ellipsoid", {forward * 4.0 + right * 2.6 + up * 2.3, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}},
+      {"just beyond the box threshold", {forward * 5.4 + right * 0.5, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}},
+  };
+  for (CloudPass* pass : {pass_, computePass_})
+    for (const Case& c : cases) {
+      SCOPED_TRACE(std::string(toString(pass->path())) + ", " + c.name);
+      const auto got = render({behind, c.e}, Blending::Volume, 1, pass);
+      int failures = 0, covered = 0;
+      for (int y = 0; y < request_.output.height; ++y)
+        for (int x = 0; x < request_.output.width; ++x) {
+          const glm::dvec3 dir = rayOf(x, y);
+          std::vector<test::Segment> segs;
+          for (const auto* e : {&behind, &c.e})
+            if (auto sgm = chord(*e, dir)) segs.push_back(*sgm);
+          covered += chord(c.e, dir) ? 1 : 0;
+          const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
+          const glm::vec4 px = got[size_t(y * request_.output.width + x)];
+          if (std::abs(px.x - ref.radiance) > kHalfTolerance * ref.radiance + kAbsTolerance && ++failures <= 3)
+            ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << px.x << ", march " << ref.radiance;
+        }
+      EXPECT_EQ(failures, 0);
+      EXPECT_GT(covered, request_.output.width * request_.output.height / 10) << "the particle must fill part of the view";
+    }
+}
+
 TEST_F(CloudsGpu, OrderedCompactionKeepsThoseInViewInOrder) {
   // Particles all around the camera: the device's compaction must list exactly those the shared
   // frustum test keeps (lib/cull.glsl, here compiled in float like the GPU), in their order.

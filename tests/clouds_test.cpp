@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <random>
 #include <map>
 #include <tuple>
 
@@ -9,6 +10,7 @@
 #include "clouds/shadow.hpp"
 #include "clouds/tiles.hpp"
 #include "lut/noise.hpp"
+#include "lut/particle_lib.hpp"
 
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -359,6 +361,141 @@ TEST(SunShadowMap, AParticleShadowsTheAirBelowItByItsChord) {
   const double u = m.origin_m.x + glm::dot(cam, m.axisU), v = m.origin_m.y + glm::dot(cam, m.axisV);
   EXPECT_NEAR(u / 100.0, std::round(u / 100.0), 1e-9);
   EXPECT_NEAR(v / 100.0, std::round(v / 100.0), 1e-9);
+}
+
+namespace proxy {
+using glm::dvec2;
+using glm::dvec3;
+// The box's triangles as shaders/clouds/particles.vert draws them (corner bits: x, y, z).
+constexpr int kCubeIndex[36] = {0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
+                                2, 4, 6, 1, 3, 5, 3, 7, 5};
+double cross2(dvec2 a, dvec2 b) { return a.x * b.y - a.y * b.x; }
+}  // namespace proxy
+
+TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
+  // The polygon the rasterizer draws for a particle seen from outside must contain the
+  // ellipsoid's whole projection (else pixels of the particle are lost) and should not be much
+  // larger (every covered pixel is shaded). Random ellipsoids, camera at the origin.
+  using namespace proxy;
+  namespace P = lut::ref;
+  // A 14-gon around a circle covers 14 tan(pi / 14) / pi = 1.017 x its area; perspective
+  // enlarges the polygon's near side more than the ellipse's: measured up to 1.052 (a particle
+  // 1.3 radii away), under 1.03 beyond a few radii.
+  constexpr double kMaxAreaRatio = 1.08;
+  // Silhouette samples may touch the polygon's sides (tangency): allowed 1e-9 of the extent.
+  constexpr double kInsideEpsilon = 1e-9;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  auto unitVector = [&] {
+    const double z = 2.0 * u01(rng) - 1.0, phi = 2.0 * P::PARTICLE_PI * u01(rng), s = std::sqrt(1.0 - z * z);
+    return dvec3(s * std::cos(phi), z, s * std::sin(phi));
+  };
+  double worstRatio = 0.0;
+  int polygons = 0, boxes = 0, wide = 0, totalOutside = 0, firstBad = -1;
+  for (int trial = 0; trial < 300; ++trial) {
+    const dvec3 a0 = unitVector();
+    const dvec3 a1 = glm::normalize(glm::cross(a0, unitVector()));
+    const dvec3 a2 = glm::cross(a0, a1);
+    const dvec3 radii(100.0 + 400.0 * u01(rng), 50.0 + 300.0 * u01(rng), 100.0 + 400.0 * u01(rng));
+    const dvec3 ax = a0 * radii.x, ay = a1 * radii.y, az = a2 * radii.z;
+    // Centres from inside the particle out to 60 radii.
+    const double distance = (0.3 + 60.0 * u01(rng) * u01(rng)) * std::max({radii.x, radii.y, radii.z});
+    const dvec3 centre = unitVector() * distance;
+    const dvec3 e(glm::dot(-centre, a0) / radii.x, glm::dot(-centre, a1) / radii.y, glm::dot(-centre, a2) / radii.z);
+    const glm::dvec4 first = P::silhouettePolygonVertex(centre, ax, ay, az, 0);
+    if (glm::length(e) < P::PROXY_MIN_DISTANCE) {
+      EXPECT_EQ(first.w, 0.0) << "near or inside: the box is drawn";
+      ++boxes;
+      continue;
+    }
+    ASSERT_EQ(first.w, 1.0);
+    ++polygons;
+    // The camera looks at the centre; points project to the plane at unit depth.
+    const dvec3 fwd = glm::normalize(centre);
+    const dvec3 right = glm::normalize(glm::cross(fwd, std::abs(fwd.y) < 0.9 ? dvec3(0, 1, 0) : dvec3(1, 0, 0)));
+    const dvec3 up = glm::cross(right, fwd);
+    auto project = [&](dvec3 p) { return dvec2(glm::dot(p, right), glm::dot(p, up)) / glm::dot(p, fwd); };
+    // A near, elongated particle can span more than a hemisphere around the centre's direction;
+    // one image plane cannot show it (the rasterizer clips instead): such trials are skipped.
+    bool projectable = true;
+    for (int v = 0; v < PROXY_VERTICES; ++v) {
+      const dvec3 c(P::silhouettePolygonVertex(centre, ax, ay, az, v));
+      projectable = projectable && glm::dot(c, fwd) > 0.2 * glm::length(c);
+    }
+    if (!projectable) {
+      ++wide;
+      continue;
+    }
+    // The 14-gon's corners from the fan: vertex 0, then the second corner of each triangle, then the last.
+    std::vector<dvec2> polygon;
+    std::vector<dvec3> corners;
+    for (int v : {0, 1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 34, 35}) {
+      const glm::dvec4 c = P::silhouettePolygonVertex(centre, ax, ay, az, v);
+      corners.push_back(dvec3(c));
+      polygon.push_back(project(dvec3(c)));
+    }
+    ASSERT_EQ(int(polygon.size()), PROXY_SIDES);
+    // Every triangle of the fan is wound like the box's faces that face away from the camera
+    // (the ones culling keeps): the same sign of cross(b - a, c - a) . (a - camera).
+    // The box's triangles are all wound outward, so those culling keeps (a far face: outward
+    // normal away from the camera) have cross(b - a, c - a) . a > 0 with the camera at the origin.
+    for (int t = 0; t < 12; ++t) {
+      dvec3 v[3];
+      for (int k = 0; k < 3; ++k) {
+        const int c = kCubeIndex[3 * t + k];
+        v[k] = centre + ax * ((c & 1) ? 1.0 : -1.0) + ay * ((c & 2) ? 1.0 : -1.0) + az * ((c & 4) ? 1.0 : -1.0);
+      }
+      ASSERT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), (v[0] + v[1] + v[2]) / 3.0 - centre), 0.0) << "box triangle " << t;
+    }
+    for (int t = 0; t < 12; ++t) {
+      dvec3 v[3];
+      for (int k = 0; k < 3; ++k) v[k] = dvec3(P::silhouettePolygonVertex(centre, ax, ay, az, 3 * t + k));
+      EXPECT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), v[0]), 0.0) << "triangle " << t << " wound like a near face";
+    }
+    // Orientation of the projected polygon, then containment of silhouette and surface points.
+    double area2 = 0.0;
+    for (int i = 0; i < PROXY_SIDES; ++i) area2 += cross2(polygon[i], polygon[(i + 1) % PROXY_SIDES]);
+    const double orientation = area2 > 0.0 ? 1.0 : -1.0;
+    const double extent = std::sqrt(std::abs(area2));
+    auto inside = [&](dvec2 q) {
+      for (int i = 0; i < PROXY_SIDES; ++i) {
+        const dvec2 a = polygon[i], b = polygon[(i + 1) % PROXY_SIDES];
+        if (orientation * cross2(b - a, q - a) < -kInsideEpsilon * extent * extent) return false;
+      }
+      return true;
+    };
+    int outside = 0;
+    const double n2 = glm::dot(e, e);
+    const dvec3 en = e / std::sqrt(n2);
+    const dvec3 su = glm::normalize(glm::cross(en, dvec3(0.3, 0.5, 0.7)));
+    const dvec3 sv = glm::cross(en, su);
+    std::vector<dvec2> silhouette;
+    for (int k = 0; k < 720; ++k) {
+      const double phi = 2.0 * P::PARTICLE_PI * k / 720.0;
+      const dvec3 x = e / n2 + (su * std::cos(phi) + sv * std::sin(phi)) * std::sqrt(1.0 - 1.0 / n2);
+      silhouette.push_back(project(centre + ax * x.x + ay * x.y + az * x.z));
+      outside += inside(silhouette.back()) ? 0 : 1;
+    }
+    for (int k = 0; k < 500; ++k) {
+      const dvec3 x = unitVector();
+      outside += inside(project(centre + ax * x.x + ay * x.y + az * x.z)) ? 0 : 1;
+    }
+    if (outside > 0 && firstBad < 0) {
+      firstBad = trial;
+      std::printf("trial %d: %d points outside; camera at %.3f radii (unit frame), centre distance %.0f m, radii %.0f %.0f %.0f\n",
+                  trial, outside, std::sqrt(n2), distance, radii.x, radii.y, radii.z);
+    }
+    totalOutside += outside;
+    double silhouetteArea2 = 0.0;
+    for (size_t i = 0; i < silhouette.size(); ++i) silhouetteArea2 += cross2(silhouette[i], silhouette[(i + 1) % silhouette.size()]);
+    worstRatio = std::max(worstRatio, std::abs(area2 / silhouetteArea2));
+  }
+  EXPECT_EQ(totalOutside, 0) << "points of the ellipsoid outside its polygon (first in trial " << firstBad << ")";
+  EXPECT_GT(polygons - wide, 200);
+  EXPECT_GT(boxes, 5);
+  EXPECT_LT(worstRatio, kMaxAreaRatio);
+  std::printf("silhouette polygons: %d (%d too wide to project; boxes %d), worst area / silhouette area %.4f\n", polygons,
+              wide, boxes, worstRatio);
 }
 
 }  // namespace

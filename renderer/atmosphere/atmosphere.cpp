@@ -25,6 +25,7 @@ constexpr BindingDecl kSkyViewBindings[] = {{ATMO_BINDING_PARAMS, kUniform},
                                             {ATMO_BINDING_FRAME, kUniform},
                                             {ATMO_BINDING_TRANSMITTANCE, kImage},
                                             {ATMO_BINDING_MULTISCATTER, kImage},
+                                            {ATMO_BINDING_IRRADIANCE, kImage},
                                             {ATMO_BINDING_SKYVIEW, kImage}};
 constexpr BindingDecl kAerialBindings[] = {{ATMO_BINDING_PARAMS, kUniform},
                                            {ATMO_BINDING_FRAME, kUniform},
@@ -35,7 +36,6 @@ constexpr BindingDecl kAerialBindings[] = {{ATMO_BINDING_PARAMS, kUniform},
 constexpr BindingDecl kSkyBindings[] = {{ATMO_BINDING_PARAMS, kUniform},
                                         {ATMO_BINDING_FRAME, kUniform},
                                         {ATMO_BINDING_TRANSMITTANCE, kImage},
-                                        {ATMO_BINDING_IRRADIANCE, kImage},
                                         {ATMO_BINDING_SKYVIEW, kImage}};
 
 constexpr vk::Extent3 kLocal{ATMO_LOCAL_SIZE, ATMO_LOCAL_SIZE, 1};
@@ -89,9 +89,9 @@ Status Atmosphere::init(const LutSizes& sizes) {
   CUMULUS_ASSIGN(transmittanceSet_, arena_.set(ctx, transmittanceProgram_, std::initializer_list<Bind>{params, t}));
   CUMULUS_ASSIGN(multiscatterSet_, arena_.set(ctx, multiscatterProgram_, std::initializer_list<Bind>{params, t, ms}));
   CUMULUS_ASSIGN(irradianceSet_, arena_.set(ctx, irradianceProgram_, std::initializer_list<Bind>{params, t, ms, irr}));
-  CUMULUS_ASSIGN(skyViewSet_, arena_.set(ctx, skyViewProgram_, std::initializer_list<Bind>{params, frame, t, ms, sv}));
+  CUMULUS_ASSIGN(skyViewSet_, arena_.set(ctx, skyViewProgram_, std::initializer_list<Bind>{params, frame, t, ms, irr, sv}));
   CUMULUS_ASSIGN(aerialSet_, arena_.set(ctx, aerialProgram_, std::initializer_list<Bind>{params, frame, t, ms, api, apt}));
-  CUMULUS_ASSIGN(skySet_, arena_.set(ctx, skyProgram_, std::initializer_list<Bind>{params, frame, t, irr, sv}));
+  CUMULUS_ASSIGN(skySet_, arena_.set(ctx, skyProgram_, std::initializer_list<Bind>{params, frame, t, sv}));
   return {};
 }
 

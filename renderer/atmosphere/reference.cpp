@@ -91,6 +91,7 @@ Table computeSkyView(const gpu::AtmosphereParams& params, const PrecomputedTable
   BoundTables b;
   b.transmittance = &t.transmittance;
   b.multiscatter = &t.multiscatter;
+  b.irradiance = &t.irradiance;
   const Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
   const double r = length(cam);
   const double muSun = dot(cam / r, Vec3(frame.sunDirection));

@@ -96,10 +96,11 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
                                              "(VK_EXT_rasterization_order_attachment_access), which this device lacks");
   p->path_ = path == BlendPath::Auto ? (ctx.rasterOrderColorAccess() ? BlendPath::RasterOrder : BlendPath::Compute) : path;
   vk::GraphicsState state;
-  // The triangles wind counter-clockwise seen from outside in world space; Vulkan's y-down
-  // framebuffer mirrors that, so "back" faces are the near ones: culling them draws each box's
-  // far faces, which also cover the screen when the camera is inside the box.
-  state.cullMode = VK_CULL_MODE_BACK_BIT;
+  // The triangles wind counter-clockwise seen from outside in world space, and the projection
+  // keeps that on screen, so "front" faces are the near ones: culling them draws each box's far
+  // faces, which also cover the screen when the camera is inside the box (the silhouette
+  // polygons are wound like far faces; ProxyGeometry.* and CloudsGpu.CameraInsideAParticle).
+  state.cullMode = VK_CULL_MODE_FRONT_BIT;
   state.premultipliedBlend = true;
   CUMULUS_ASSIGN(p->particles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles.frag",
                                                       kParticleBindings, 0, kCloudFormat, state));
@@ -120,7 +121,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
   } else {
     CUMULUS_ASSIGN(p->layerPass_, vk::FeedbackRenderPass::create(ctx, kLayerFormat, CLOUD_LAYER_ATTACHMENTS));
     vk::GraphicsState vs;
-    vs.cullMode = VK_CULL_MODE_BACK_BIT;
+    vs.cullMode = VK_CULL_MODE_FRONT_BIT;
     vs.renderPass = p->layerPass_.get();
     vs.colorAttachmentCount = CLOUD_LAYER_ATTACHMENTS;
     CUMULUS_ASSIGN(p->volumeParticles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles_volume.frag",

@@ -53,8 +53,11 @@ Result<Quality> qualityPreset(const std::string& name) {
   return q;
 }
 
-double coverageAt(const CloudSettings& s, glm::dvec2 xz) {
-  const lut::TileableNoise noise(s.seed);  // a 256-entry shuffle: microseconds, per call is fine
+double coverageAt(const CloudSettings& s, glm::dvec2 xz) { return CoverageField(s).at(xz); }
+
+double CoverageField::at(glm::dvec2 xz) const {
+  const CloudSettings& s = s_;
+  const lut::TileableNoise& noise = noise_;
   // Advected: the field moves with the wind (x east = +X, north = -Z).
   const glm::dvec2 p = xz - glm::dvec2(s.wind_mps.x, -s.wind_mps.y) * s.time_s;
   // Two scales: cloud groups (12 km) and single clouds (3 km). The noise tiles every 256
@@ -104,10 +107,11 @@ CoverageGrid coverageGrid(const CloudSettings& s, glm::dvec3 cam, int size, doub
   g.texel_m = texel_m;
   g.origin_m = (glm::floor(glm::dvec2(cam.x, cam.z) / texel_m) - double(size / 2)) * texel_m;
   g.values.assign(size_t(size) * size_t(size), 0.0f);
+  const CoverageField field(s);
   parallelFor(size, [&](int row) {
     for (int col = 0; col < size; ++col)
       g.values[size_t(row) * size_t(size) + size_t(col)] =
-          float(coverageAt(s, g.origin_m + (glm::dvec2(col, row) + 0.5) * texel_m));
+          float(field.at(g.origin_m + (glm::dvec2(col, row) + 0.5) * texel_m));
   });
   // Prefiltered (two 3x3 binomial passes): far away a pixel's footprint on the layer spans
   // several texels along the view, and point samples of the thresholded field alias into
@@ -163,6 +167,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
   const glm::dvec3 planetCentre(0.0, -R, 0.0);
   const int n = q.cellsPerSide;
   const int L = std::max(1, q.layersPerCell);
+  const CoverageField field(s);
   for (int ring = 0; ring < q.rings; ++ring) {
     const double c = q.innerCellSize_m * std::pow(2.0, ring);
     // Snapped to twice the cell size, so the next ring's cells align with this ring's square.
@@ -175,7 +180,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
         const double dist = glm::length(rel);
         const double w = ringWeight(q, ring, cheb, dist);
         if (w <= 0.0) continue;
-        const double cov = coverageAt(s, cellCentre);
+        const double cov = field.at(cellCentre);
         if (cov < 0.02) continue;
         // World cell index: the same world cell gets the same particles from any camera.
         const int64_t ix = int64_t(std::llround(cellCentre.x / c - 0.5)), iz = int64_t(std::llround(cellCentre.y / c - 0.5));

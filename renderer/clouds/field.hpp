@@ -9,6 +9,7 @@
 
 #include "common/result.hpp"
 #include "lut/cloud_lut_gpu.hpp"
+#include "lut/noise.hpp"
 
 namespace cumulus::clouds {
 
@@ -53,6 +54,17 @@ struct CloudSettings {
 // scales (large cloud groups, single clouds; with a weather map, the map replaces the groups),
 // advected by the wind, thresholded so that a fraction ~coverage of the plane is covered.
 double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
+// The same field with its noise tables built once: coverageAt() builds them per call, which
+// dominated the CPU cost of a frame's thousands of lookups.
+class CoverageField {
+ public:
+  explicit CoverageField(const CloudSettings& s) : s_(s), noise_(s.seed) {}
+  double at(glm::dvec2 xz_m) const;
+
+ private:
+  const CloudSettings& s_;
+  lut::TileableNoise noise_;
+};
 
 // The coverage around the camera on a world-aligned grid (texel centres at integer multiples
 // of texel_m plus half, so moving the camera never moves a texel's value), for the distant flat

@@ -2,7 +2,6 @@
 #extension GL_GOOGLE_include_directive : require
 // Sky background, sun disk and ground: linear radiance per pixel.
 #define READS_TRANSMITTANCE
-#define READS_IRRADIANCE
 #define READS_SKYVIEW
 #define USES_FRAME
 #include "atmosphere/common.glsl"

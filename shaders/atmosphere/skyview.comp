@@ -1,8 +1,9 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Per-frame sky-view table at the camera's altitude and sun elevation.
+// Per-frame sky-view table at the camera's altitude and sun elevation (air, and the lit ground).
 #define READS_TRANSMITTANCE
 #define READS_MULTISCATTER
+#define READS_IRRADIANCE
 #define USES_FRAME
 #include "atmosphere/common.glsl"
 layout(local_size_x = ATMO_LOCAL_SIZE, local_size_y = ATMO_LOCAL_SIZE) in;

@@ -1,7 +1,9 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Each particle is drawn as its oriented bounding box (36 vertices from gl_VertexIndex, no
-// vertex buffers); its light (clouds/light.comp) is passed on flat. Instance i draws the i-th
+// Each particle is drawn as a polygon around its silhouette (silhouettePolygonVertex in
+// lib/particle.glsl), or as its oriented bounding box when the camera is near or inside it
+// (PROXY_VERTICES vertices from gl_VertexIndex, no vertex buffers); its light
+// (clouds/light.comp) is passed on flat. Instance i draws the i-th
 // particle in view (clouds/cull.comp), so the instance order is still back to front.
 #include "clouds/common.glsl"
 layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) readonly buffer Lights { CloudParticleLight lights[]; };
@@ -13,14 +15,19 @@ layout(location = 3) flat out vec3 outAmbient;       // isotropic ambient radian
 layout(location = 4) flat out vec3 outAerialTransmittance;
 layout(location = 5) flat out vec3 outAerialInscatter;
 
-const int kCubeIndex[36] = int[36](0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
+const int kCubeIndex[PROXY_VERTICES] = int[PROXY_VERTICES](0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
                                    2, 4, 6, 1, 3, 5, 3, 7, 5);
 void main() {
   uint index = visible[gl_InstanceIndex];
   CloudParticle p = particles[index];
-  int corner = kCubeIndex[gl_VertexIndex];
-  Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
-  Vec3 pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
+  Vec4 polygon = silhouettePolygonVertex(p.centre_m.xyz, p.axisX.xyz * p.axisX.w, p.axisY.xyz * p.axisY.w,
+                                         p.axisZ.xyz * p.axisZ.w, gl_VertexIndex);
+  Vec3 pos = polygon.xyz;
+  if (polygon.w == 0.0) {
+    int corner = kCubeIndex[gl_VertexIndex];
+    Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
+    pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
+  }
   outViewPos = pos;
   outParticle = index;
   mat4 clipFromView = mat4(cloudFrame.clipFromView0, cloudFrame.clipFromView1, cloudFrame.clipFromView2, cloudFrame.clipFromView3);

@@ -64,9 +64,10 @@ void main() {
   }
   Vec3 removed = Vec3(0.0);
   Vec3 before = Vec3(0.0);  // cumulative in-scatter at the segment's start (none at the camera)
+  AerialFootprint footprint = aerialFootprint(frame, dir);
   for (int k = 1; k <= CLOUD_SHAFT_STEPS; ++k) {
     Real t = tMax * Real(k) / Real(CLOUD_SHAFT_STEPS);
-    Vec3 after = aerialPerspectiveAt(frame, frame.cameraPosition_m.xyz + dir * t).inscatter;
+    Vec3 after = aerialAlongRay(frame, footprint, t, false).inscatter;
     Real mid = tMax * (Real(k) - 0.5) / Real(CLOUD_SHAFT_STEPS);
     removed += shadowAt(dir * mid) * max(after - before, Vec3(0.0));
     before = after;

@@ -405,8 +405,24 @@ CUMULUS_FN Real skyViewUnitFromZenith(AtmosphereParams atm, Real r, Real theta, 
   return 0.5 - 0.5 * sqrt(clamp((theta - thetaH) / (ATMO_PI - thetaH), 0.0, 1.0));
 }
 
-#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_MULTISCATTER)
-// One texel of the sky-view table for a camera at radius r with the sun at zenith cosine muSun.
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_IRRADIANCE)
+// Radiance leaving the Lambertian ground at the point whose unit normal (planet frame) is nrm,
+// lit by the sun's direct beam and the sky.
+CUMULUS_FN Vec3 groundRadiance(AtmosphereParams atm, Vec3 nrm, Vec3 sunDir) {
+  Real muSunGround = dot(nrm, sunDir);
+  Vec3 irradiance = atm.solarIrradiance * sunTransmittance(atm, atm.bottomRadius_m, muSunGround) * max(muSunGround, 0.0) +
+                    skyIrradianceLookup(atm, atm.bottomRadius_m, muSunGround);
+  return irradiance * (atm.groundAlbedo / ATMO_PI);
+}
+#endif
+
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_MULTISCATTER) && defined(ATMO_HAS_IRRADIANCE)
+// One texel of the sky-view table for a camera at radius r with the sun at zenith cosine muSun:
+// the air's in-scatter along the ray and, on the rows that look at the ground, the lit ground
+// seen through that air. The ground term is as smooth in (zenith, azimuth from the sun) as the
+// in-scatter (the rows crowd towards the horizon, where the distance to the ground changes
+// fastest), so a pixel pays one table lookup instead of four more lookups and a transmittance
+// ratio (SkyView.GroundInTheTableMatchesDirectEvaluation bounds the interpolation error).
 CUMULUS_FN Vec3 skyViewTexel(AtmosphereParams atm, Real r, Real muSun, IVec2 texel, IVec2 size) {
   Real azimuth = ATMO_PI * Real(texel.x) / Real(size.x - 1);
   Real v = Real(texel.y) / Real(size.y - 1);
@@ -417,10 +433,12 @@ CUMULUS_FN Vec3 skyViewTexel(AtmosphereParams atm, Real r, Real muSun, IVec2 tex
   Vec3 sunDir = sunDirectionInTablePlane(muSun);
   Real sinTheta = sqrt(max(1.0 - mu * mu, 0.0));
   Vec3 dir = Vec3(sinTheta * cos(azimuth), mu, sinTheta * sin(azimuth));
-  Real tMax = ground ? distanceToBottomBoundary(atm, r, mu) : distanceToTopBoundary(atm, r, mu);
   // A ground row whose ray misses the ground by rounding (at the horizon) ends at the top.
-  if (ground && !rayIntersectsGround(atm, r, mu)) tMax = distanceToTopBoundary(atm, r, mu);
-  return integrateScattering(atm, pos, dir, sunDir, 0.0, tMax, ATMO_SKYVIEW_STEPS, true).radiance;
+  bool hitsGround = ground && rayIntersectsGround(atm, r, mu);
+  Real tMax = hitsGround ? distanceToBottomBoundary(atm, r, mu) : distanceToTopBoundary(atm, r, mu);
+  ScatteringResult air = integrateScattering(atm, pos, dir, sunDir, 0.0, tMax, ATMO_SKYVIEW_STEPS, true);
+  if (!hitsGround) return air.radiance;
+  return air.radiance + air.transmittance * groundRadiance(atm, normalize(pos + dir * tMax), sunDir);
 }
 #endif
 
@@ -516,9 +534,9 @@ CUMULUS_FN PointLight lightAtPoint(AtmosphereParams atm, Vec3 world_m, Vec3 sunD
 }
 #endif
 
-#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_IRRADIANCE) && defined(ATMO_HAS_SKYVIEW)
-// Radiance reaching the camera along `dir`: sky (from the sky-view table) with the sun disk, or
-// the Lambertian ground lit by sun and sky with the air in between.
+#if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_SKYVIEW)
+// Radiance reaching the camera along `dir`: the sky-view table (the air, and the lit ground on
+// the rows below the horizon) plus the sun disk.
 CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec3 dir) {
   Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
   Real r = length(cam);
@@ -531,14 +549,8 @@ CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec3 dir
     Vec3 disk = sunDiskRadiance(atm, dot(dir, sunDir));
     // Only the few pixels on the disk pay for the transmittance lookup.
     if (disk.x > 0.0) L += disk * transmittanceToTop(atm, r, mu);
-    return L;
   }
-  Real d = distanceToBottomBoundary(atm, r, mu);
-  Vec3 nrm = normalize(cam + dir * d);
-  Real muSunGround = dot(nrm, sunDir);
-  Vec3 irradiance = atm.solarIrradiance * sunTransmittance(atm, atm.bottomRadius_m, muSunGround) * max(muSunGround, 0.0) +
-                    skyIrradianceLookup(atm, atm.bottomRadius_m, muSunGround);
-  return L + transmittanceAlongRay(atm, r, mu, d, true) * irradiance * atm.groundAlbedo / ATMO_PI;
+  return L;
 }
 #endif
 
@@ -574,40 +586,57 @@ struct AerialSample {
   Vec3 inscatter;
 };
 
-// Trilinear lookup of the aerial-perspective volume for a world point seen by the camera.
-CUMULUS_FN AerialSample aerialPerspectiveAt(SkyFrameParams frame, Vec3 world_m) {
+// Where a camera-relative direction falls among the aerial-perspective volume's columns (screen
+// cells): every point of a view ray projects to the same place, so a ray march finds this once.
+struct AerialFootprint {
+  IVec2 i0, i1;  // the 2 x 2 columns
+  Vec2 f;        // bilinear weights of i1
+};
+CUMULUS_FN AerialFootprint aerialFootprint(SkyFrameParams frame, Vec3 v) {
   IVec3 size = aerialSize();
-  Vec3 v = world_m - Vec3(frame.cameraPosition_m);
-  Real dist = length(v);
   Real fwd = dot(v, Vec3(frame.cameraForward));
   Vec2 ndc = Vec2(dot(v, Vec3(frame.cameraRight)) / (max(fwd, 1e-3) * frame.projection.x),
                   dot(v, Vec3(frame.cameraUp)) / (max(fwd, 1e-3) * frame.projection.y));
   Vec2 uv = Vec2(0.5 * ndc.x + 0.5, 0.5 - 0.5 * ndc.y);
   Vec2 t = clamp(uv * Vec2(size.x, size.y) - Vec2(0.5), Vec2(0.0), Vec2(size.x - 1, size.y - 1));
-  Real z = dist / frame.aerial.x * Real(size.z) - 1.0;  // slice coordinate; -1 is the camera
-  z = min(z, Real(size.z - 1));
   Vec2 t0 = floor(t);
-  Vec2 f = t - t0;
-  IVec2 i0 = IVec2(t0);
-  IVec2 i1 = min(i0 + IVec2(1), IVec2(size.x - 1, size.y - 1));
+  AerialFootprint fp;
+  fp.f = t - t0;
+  fp.i0 = IVec2(t0);
+  fp.i1 = min(fp.i0 + IVec2(1), IVec2(size.x - 1, size.y - 1));
+  return fp;
+}
+
+// The volume at distance dist_m along the footprint's ray, trilinear; withTransmittance false
+// skips the transmittance (half the fetches) and returns it as 1.
+CUMULUS_FN AerialSample aerialAlongRay(SkyFrameParams frame, AerialFootprint fp, Real dist_m, bool withTransmittance) {
+  IVec3 size = aerialSize();
+  Real z = dist_m / frame.aerial.x * Real(size.z) - 1.0;  // slice coordinate; -1 is the camera
+  z = min(z, Real(size.z - 1));
   Real z0 = floor(z);
   Real fz = z - z0;
   int k0 = int(z0);
-  int k1 = min(k0 + 1, size.z - 1);
+  int k1 = max(min(k0 + 1, size.z - 1), 0);
   AerialSample s;
-  s.transmittance = Vec3(0.0);
+  s.transmittance = Vec3(withTransmittance ? 0.0 : 1.0);
   s.inscatter = Vec3(0.0);
   for (int c = 0; c < 4; ++c) {
-    IVec2 ij = IVec2(c % 2 == 0 ? i0.x : i1.x, c / 2 == 0 ? i0.y : i1.y);
-    Real w = (c % 2 == 0 ? 1.0 - f.x : f.x) * (c / 2 == 0 ? 1.0 - f.y : f.y);
+    IVec2 ij = IVec2(c % 2 == 0 ? fp.i0.x : fp.i1.x, c / 2 == 0 ? fp.i0.y : fp.i1.y);
+    Real w = (c % 2 == 0 ? 1.0 - fp.f.x : fp.f.x) * (c / 2 == 0 ? 1.0 - fp.f.y : fp.f.y);
     // Below slice 0 interpolate towards the camera, where transmittance is 1 and in-scatter 0.
-    Vec3 ta = k0 < 0 ? Vec3(1.0) : fetchAerialTransmittance(IVec3(ij, k0));
     Vec3 sa = k0 < 0 ? Vec3(0.0) : fetchAerialInscatter(IVec3(ij, k0));
-    Vec3 tb = fetchAerialTransmittance(IVec3(ij, max(k1, 0)));
-    Vec3 sb = fetchAerialInscatter(IVec3(ij, max(k1, 0)));
-    s.transmittance += w * mix(ta, tb, fz);
-    s.inscatter += w * mix(sa, sb, fz);
+    s.inscatter += w * mix(sa, fetchAerialInscatter(IVec3(ij, k1)), fz);
+    if (withTransmittance) {
+      Vec3 ta = k0 < 0 ? Vec3(1.0) : fetchAerialTransmittance(IVec3(ij, k0));
+      s.transmittance += w * mix(ta, fetchAerialTransmittance(IVec3(ij, k1)), fz);
+    }
   }
   return s;
+}
+
+// Trilinear lookup of the aerial-perspective volume for a world point seen by the camera.
+CUMULUS_FN AerialSample aerialPerspectiveAt(SkyFrameParams frame, Vec3 world_m) {
+  Vec3 v = world_m - Vec3(frame.cameraPosition_m);
+  return aerialAlongRay(frame, aerialFootprint(frame, v), length(v), true);
 }
 #endif

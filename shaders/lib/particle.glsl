@@ -197,3 +197,36 @@ CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
   r.thinScale = level < 0.0 ? exp2(level) : 1.0;
   return r;
 }
+// ---- proxy geometry: what the rasterizer draws for a particle
+// Every covered pixel runs the whole shading (lavapipe executes both sides of a branch and
+// everything after a discard), so the proxy should hug the ellipsoid's projection. Seen from
+// outside, the ellipsoid's silhouette is a planar ellipse: in the particle's unit-sphere frame,
+// with the camera at e (|e| > 1), the circle x . e = 1 of radius sqrt(1 - 1/|e|^2) around e/|e|^2.
+// A regular PROXY_SIDES-gon circumscribing that circle in its plane, mapped back to the world,
+// projects onto a polygon circumscribing the projected silhouette (projection from the camera
+// keeps tangency and containment for points in front of it): a 14-gon covers 1.017 x the
+// ellipse, where a bounding box covers 1.3-2.2 x. Nearer than PROXY_MIN_DISTANCE (in radii, also
+// with the camera inside) the caller draws the bounding box instead.
+#define PROXY_SIDES 14
+#define PROXY_VERTICES 36  // 12 triangles: the 14-gon's fan, or the box's 6 faces
+const Real PROXY_MIN_DISTANCE = 1.25;
+
+// Vertex `vertex` (0 .. PROXY_VERTICES - 1) of the silhouette polygon of the ellipsoid with
+// centre `centre` and semi-axes ax, ay, az (orthogonal; unit direction x radius) in a frame with
+// the camera at the origin, as (position, 1); (0, 0, 0, 0) when the camera is too near for it.
+// Triangles are wound like the bounding box's far faces: cross(b - a, c - a) points away from
+// the camera.
+CUMULUS_FN Vec4 silhouettePolygonVertex(Vec3 centre, Vec3 ax, Vec3 ay, Vec3 az, int vertex) {
+  Vec3 e = Vec3(dot(-centre, ax) / dot(ax, ax), dot(-centre, ay) / dot(ay, ay), dot(-centre, az) / dot(az, az));
+  Real d2 = dot(e, e);
+  if (d2 < PROXY_MIN_DISTANCE * PROXY_MIN_DISTANCE) return Vec4(0.0);
+  Vec3 n = e / sqrt(d2);
+  Vec3 u = normalize(cross(n, abs(n.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
+  Vec3 v = cross(u, n);  // cross(u, v) = -n: away from the camera
+  int corner = vertex % 3;
+  int index = corner == 0 ? 0 : vertex / 3 + corner;
+  Real angle = 2.0 * PARTICLE_PI * Real(index) / Real(PROXY_SIDES);
+  Real radius = sqrt(1.0 - 1.0 / d2) / cos(PARTICLE_PI / Real(PROXY_SIDES));
+  Vec3 x = e / d2 + (u * cos(angle) + v * sin(angle)) * radius;
+  return Vec4(centre + ax * x.x + ay * x.y + az * x.z, 1.0);
+}
