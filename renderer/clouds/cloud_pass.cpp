@@ -42,9 +42,7 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKYVIEW, kSto
                                                   {CLOUD_COMPOSITE_COVERAGE, kSampled},
                                                   {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
                                                   {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage},
-                                                  {CLOUD_COMPOSITE_SHAFTS, kStorageImage},
-                                                  {CLOUD_COMPOSITE_CLOUDS_FILTERED, kSampled},
-                                                  {CLOUD_COMPOSITE_SHAFTS_FILTERED, kSampled}};
+                                                  {CLOUD_COMPOSITE_SHAFTS, kStorageImage}};
 constexpr vk::BindingDecl kShaftBindings[] = {{CLOUD_SHAFT_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                               {CLOUD_SHAFT_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                               {CLOUD_SHAFT_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
@@ -187,15 +185,13 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
                               std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};
   if (!shaftImage_.get() || shaftImage_.extent().width != shaftSize.width || shaftImage_.extent().height != shaftSize.height) {
     shaftImage_ = vk::Image();
-    CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT,
-                                                  VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_SAMPLED_BIT));
+    CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
   count_ = uint32_t(particles.size());
   if (!cloudTarget_.get() || cloudTarget_.extent().width != size.width || cloudTarget_.extent().height != size.height) {
     cloudTarget_ = vk::Image();
     CUMULUS_ASSIGN(cloudTarget_, vk::Image::create(ctx_, size, kCloudFormat,
-                                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
-                                                       VK_IMAGE_USAGE_SAMPLED_BIT));
+                                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_STORAGE_BIT));
     cloudDepth_ = vk::Image();
     CUMULUS_ASSIGN(cloudDepth_, vk::Image::create(ctx_, size, VK_FORMAT_R32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
@@ -319,9 +315,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, linearClampSampler_.get()),
                      Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
                      Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance()),
-                     Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_),
-                     Bind::sampled(CLOUD_COMPOSITE_CLOUDS_FILTERED, cloudTarget_, linearClampSampler_.get()),
-                     Bind::sampled(CLOUD_COMPOSITE_SHAFTS_FILTERED, shaftImage_, linearClampSampler_.get())};
+                     Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_)};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
   const Bind sb[] = {Bind::buffer_(CLOUD_SHAFT_ATMOSPHERE, atm.paramsBuffer()),
                      Bind::buffer_(CLOUD_SHAFT_FRAME, atm.frameBuffer()),

@@ -47,19 +47,15 @@ Vec3 fetchSkyView(IVec2 p) { return imageLoad(skyViewLut, p).rgb; }
 #define ATMO_HAS_SKYVIEW
 #include "lib/atmosphere.glsl"
 layout(binding = CLOUD_COMPOSITE_SHAFTS, rgba16f) uniform readonly image2D shaftImage;
-layout(binding = CLOUD_COMPOSITE_CLOUDS_FILTERED) uniform sampler2D cloudFiltered;
-layout(binding = CLOUD_COMPOSITE_SHAFTS_FILTERED) uniform sampler2D shaftFiltered;
 layout(push_constant) uniform Push { uint hasDepth; } push;
-// Where no tap can be rejected (no ground on the pixel's ray, or no depth kept) the depth-aware
-// upsamples equal plain bilinear filtering, which the sampler does in one fetch instead of
-// eight image loads (most of the composite's time on lavapipe).
+// lavapipe runs every side of a branch (masked), so each upsample below is one 4-tap loop of
+// image loads that serves every pixel, rather than a cheap path plus a depth-aware one.
 
 // The in-scatter the clouds' shadow removes (clouds/shafts.comp), bilinear from its resolution
 // over the taps whose marched distance is not much longer than this pixel's (`reach`): at the
-// horizon a sky tap (32 km of air) must not darken the ground below it (a few km).
+// horizon a sky tap (32 km of air) must not darken the ground below it (a few km). A sky pixel
+// (reach = the aerial range) rejects no tap: plain bilinear.
 Vec3 shaftsAt(ivec2 p, ivec2 s, Real reach) {
-  if (cloudFrame.shafts.z < 0.5) return Vec3(0.0);
-  if (reach >= frame.aerial.x) return textureLod(shaftFiltered, (vec2(p) + 0.5) / vec2(s), 0.0).rgb;
   ivec2 low = imageSize(shaftImage);
   vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
   ivec2 i0 = ivec2(floor(t));
@@ -122,24 +118,19 @@ void main() {
   Vec3 dir = viewDirection(frame, vec2(p) + 0.5);
   Real ground = distanceToGround(atmosphere, frame.cameraPosition_m.xyz, dir);
   if (ground < 0.0) ground = 3.0e38;
+  // The clouds: bilinear over the texels whose nearest cloud is in front of this pixel's ground
+  // (at full resolution the one texel, which the particles' ground cut already passed).
   ivec2 low = imageSize(cloudImage);
-  vec4 cloud;
-  if (low == s) {
-    cloud = imageLoad(cloudImage, p);
-  } else if (push.hasDepth == 0u || ground >= 3.0e38) {
-    cloud = textureLod(cloudFiltered, (vec2(p) + 0.5) / vec2(s), 0.0);
-  } else {
-    vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
-    ivec2 i0 = ivec2(floor(t));
-    vec2 f = t - vec2(i0);
-    cloud = vec4(0.0);
-    for (int k = 0; k < 4; ++k) {
-      ivec2 o = ivec2(k & 1, k >> 1);
-      ivec2 q = clamp(i0 + o, ivec2(0), low - 1);
-      float w = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
-      bool visible = push.hasDepth == 0u || imageLoad(cloudDepth, q).x < ground;
-      if (visible) cloud += w * imageLoad(cloudImage, q);
-    }
+  vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
+  ivec2 i0 = ivec2(floor(t));
+  vec2 f = t - vec2(i0);
+  vec4 cloud = vec4(0.0);
+  for (int k = 0; k < 4; ++k) {
+    ivec2 o = ivec2(k & 1, k >> 1);
+    ivec2 q = clamp(i0 + o, ivec2(0), low - 1);
+    float w = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
+    bool visible = push.hasDepth == 0u || imageLoad(cloudDepth, q).x < ground;
+    if (visible) cloud += w * imageLoad(cloudImage, q);
   }
   // The sky is evaluated here (the same skyRadiance as the sky pass), not read from a sky
   // image: a cloud frame skips the sky pass and its full-resolution image.

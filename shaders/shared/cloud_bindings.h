@@ -44,8 +44,6 @@
 #define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's tables, for the flat layer's light
 #define CLOUD_COMPOSITE_IRRADIANCE 9
 #define CLOUD_COMPOSITE_SHAFTS 10            // RGBA16F: in-scatter the clouds' shadow removes, at the shafts' resolution
-#define CLOUD_COMPOSITE_CLOUDS_FILTERED 12   // the same images as 1 and 10, sampled with bilinear filtering
-#define CLOUD_COMPOSITE_SHAFTS_FILTERED 13
 // Light shafts (compute, at 1/CLOUD_SHAFT_DOWNSCALE of the output).
 #define CLOUD_SHAFT_DOWNSCALE 4
 #define CLOUD_SHAFT_STEPS 12
