@@ -39,9 +39,9 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKYVIEW, kSto
                                                   {CLOUD_COMPOSITE_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                   {CLOUD_COMPOSITE_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                   {CLOUD_COMPOSITE_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                                                  {CLOUD_COMPOSITE_COVERAGE, kSampled},
                                                   {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
-                                                  {CLOUD_COMPOSITE_IRRADIANCE, kStorageImage},
+                                                  {CLOUD_COMPOSITE_FLAT_K, kStorageImage},
+                                                  {CLOUD_COMPOSITE_FLAT_E, kStorageImage},
                                                   {CLOUD_COMPOSITE_SHAFTS, kStorageImage}};
 constexpr vk::BindingDecl kShaftBindings[] = {{CLOUD_SHAFT_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                               {CLOUD_SHAFT_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
@@ -50,7 +50,12 @@ constexpr vk::BindingDecl kShaftBindings[] = {{CLOUD_SHAFT_ATMOSPHERE, VK_DESCRI
                                               {CLOUD_SHAFT_AERIAL_TRANSMITTANCE, kStorageImage},
                                               {CLOUD_SHAFT_SHADOW, kSampled},
                                               {CLOUD_SHAFT_DEPTH, kStorageImage},
-                                              {CLOUD_SHAFT_OUT, kStorageImage}};
+                                              {CLOUD_SHAFT_OUT, kStorageImage},
+                                              {CLOUD_SHAFT_COVERAGE, kSampled},
+                                              {CLOUD_SHAFT_TRANSMITTANCE, kStorageImage},
+                                              {CLOUD_SHAFT_IRRADIANCE, kStorageImage},
+                                              {CLOUD_SHAFT_FLAT_K, kStorageImage},
+                                              {CLOUD_SHAFT_FLAT_E, kStorageImage}};
 constexpr vk::BindingDecl kResolveBindings[] = {{CLOUD_RESOLVE_EXTENT, kStorageImage},
                                                 {CLOUD_RESOLVE_RADIANCE, kStorageImage},
                                                 {CLOUD_RESOLVE_BEHIND, kStorageImage},
@@ -186,6 +191,10 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   if (!shaftImage_.get() || shaftImage_.extent().width != shaftSize.width || shaftImage_.extent().height != shaftSize.height) {
     shaftImage_ = vk::Image();
     CUMULUS_ASSIGN(shaftImage_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+    flatK_ = vk::Image();
+    flatE_ = vk::Image();
+    CUMULUS_ASSIGN(flatK_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+    CUMULUS_ASSIGN(flatE_, vk::Image::create(ctx_, shaftSize, VK_FORMAT_R16G16B16A16_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
   count_ = uint32_t(particles.size());
   if (!cloudTarget_.get() || cloudTarget_.extent().width != size.width || cloudTarget_.extent().height != size.height) {
@@ -312,9 +321,9 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::buffer_(CLOUD_COMPOSITE_ATMOSPHERE, atm.paramsBuffer()),
                      Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer()),
                      Bind::buffer_(CLOUD_COMPOSITE_CLOUD_FRAME, frameBuffer_),
-                     Bind::sampled(CLOUD_COMPOSITE_COVERAGE, coverage_, linearClampSampler_.get()),
                      Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
-                     Bind::storageImage(CLOUD_COMPOSITE_IRRADIANCE, atm.irradiance()),
+                     Bind::storageImage(CLOUD_COMPOSITE_FLAT_K, flatK_),
+                     Bind::storageImage(CLOUD_COMPOSITE_FLAT_E, flatE_),
                      Bind::storageImage(CLOUD_COMPOSITE_SHAFTS, shaftImage_)};
   CUMULUS_ASSIGN(VkDescriptorSet compositeSet, arena_.set(ctx_, composite_, cb));
   const Bind sb[] = {Bind::buffer_(CLOUD_SHAFT_ATMOSPHERE, atm.paramsBuffer()),
@@ -324,7 +333,12 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::storageImage(CLOUD_SHAFT_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
                      Bind::sampled(CLOUD_SHAFT_SHADOW, shadowMap_, linearClampSampler_.get()),
                      Bind::storageImage(CLOUD_SHAFT_DEPTH, cloudDepth_),
-                     Bind::storageImage(CLOUD_SHAFT_OUT, shaftImage_)};
+                     Bind::storageImage(CLOUD_SHAFT_OUT, shaftImage_),
+                     Bind::sampled(CLOUD_SHAFT_COVERAGE, coverage_, linearClampSampler_.get()),
+                     Bind::storageImage(CLOUD_SHAFT_TRANSMITTANCE, atm.transmittance()),
+                     Bind::storageImage(CLOUD_SHAFT_IRRADIANCE, atm.irradiance()),
+                     Bind::storageImage(CLOUD_SHAFT_FLAT_K, flatK_),
+                     Bind::storageImage(CLOUD_SHAFT_FLAT_E, flatE_)};
   CUMULUS_ASSIGN(VkDescriptorSet shaftSet, arena_.set(ctx_, shafts_, sb));
 
   const vk::Extent3 e = out.extent();
@@ -371,7 +385,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   }
   // Plain alpha blending keeps no depth: its clouds are taken as in front of the ground.
   const uint32_t hasDepth = volume ? 1u : 0u;
-  if (timer) timer->begin(cmd, "clouds.shafts");
+  if (timer) timer->begin(cmd, "clouds.shafts+flat");
   const vk::Extent3 se = shaftImage_.extent();
   vk::dispatch(cmd, shafts_, shaftSet, &hasDepth, sizeof hasDepth, {se.width, se.height, 1}, {8, 8, 1});
   if (timer) timer->end(cmd);

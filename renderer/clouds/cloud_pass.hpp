@@ -73,6 +73,7 @@ class CloudPass {
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
   vk::Image coverage_, shadowMap_, shaftImage_;
+  vk::Image flatK_, flatE_;  // the distant flat layer at the shafts' resolution (shafts.comp)
   vk::Program shafts_;
   vk::UniqueSampler linearClampSampler_;
   vk::DescriptorArena arena_;

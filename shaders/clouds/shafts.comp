@@ -11,6 +11,20 @@
 // remove entirely; `shafts.w` (heuristic strength) scales the removal for that. At
 // 1/CLOUD_SHAFT_DOWNSCALE resolution: the shafts are smooth; alpha keeps the distance marched
 // for the composite's depth-aware upsample.
+//
+// The same pass computes the distant flat cloud layer, which is as smooth (it is every pixel's
+// cost in the composite otherwise: lavapipe runs a branch's work for every pixel). It takes
+// over where the particles fade out (cloudFrame.flatFade) and goes on to the horizon: a
+// spherical shell at the layer's middle altitude whose optical depth is the coverage there (a
+// world-aligned, prefiltered coverage texture) x the fill fraction x a cloud's vertical optical
+// thickness tau, over the slant. Its light is a two-stream slab: of the sunlight and skylight E
+// reaching a cloud, a thick conservative slab reflects (1 - T) and transmits
+// T = 1 / (1 + 0.75 (1 - g) tau) (g = 0.85, cloud droplets), each spread as L = E x fraction / pi,
+// seen from above or below. The air in front attenuates it by the transmittance along the ray
+// and, beyond the aerial-perspective volume's range, fills in towards the sky's own radiance in
+// that direction (in-scatter ~ (1 - T) L_sky, the "haze is the sky's colour" approximation),
+// which is how distant clouds fade into the horizon haze. With k = fade x opacity x air, the
+// composite makes behind = sky + k (L - sky) = sky x (1 - K) + E from K = k and E = k L.
 #include "shared/prelude.h"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
@@ -26,10 +40,21 @@ layout(binding = CLOUD_SHAFT_AERIAL_TRANSMITTANCE, rgba32f) uniform readonly ima
 layout(binding = CLOUD_SHAFT_SHADOW) uniform sampler2D shadowMap;
 layout(binding = CLOUD_SHAFT_DEPTH, r32f) uniform readonly image2D cloudDepth;
 layout(binding = CLOUD_SHAFT_OUT, rgba16f) uniform writeonly image2D outImage;
+layout(binding = CLOUD_SHAFT_COVERAGE) uniform sampler2D coverageMap;
+layout(binding = CLOUD_SHAFT_TRANSMITTANCE, rgba32f) uniform readonly image2D transmittanceLut;
+layout(binding = CLOUD_SHAFT_IRRADIANCE, rgba32f) uniform readonly image2D irradianceLut;
+layout(binding = CLOUD_SHAFT_FLAT_K, rgba16f) uniform writeonly image2D outFlatK;
+layout(binding = CLOUD_SHAFT_FLAT_E, rgba16f) uniform writeonly image2D outFlatE;
 IVec3 aerialSize() { return imageSize(aerialInscatterLut); }
 Vec3 fetchAerialInscatter(IVec3 p) { return imageLoad(aerialInscatterLut, p).rgb; }
 Vec3 fetchAerialTransmittance(IVec3 p) { return imageLoad(aerialTransmittanceLut, p).rgb; }
+IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
+Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
+IVec2 irradianceSize() { return imageSize(irradianceLut); }
+Vec3 fetchIrradiance(IVec2 p) { return imageLoad(irradianceLut, p).rgb; }
 #define ATMO_HAS_AERIAL
+#define ATMO_HAS_TRANSMITTANCE
+#define ATMO_HAS_IRRADIANCE
 #include "lib/atmosphere.glsl"
 layout(push_constant) uniform Push { uint hasDepth; } push;  // 0: plain alpha blending keeps no cloud depth
 
@@ -46,6 +71,51 @@ Real shadowAt(Vec3 x) {
   return blocked * (s.z - w_km) / max(s.z - s.y, 1e-3);
 }
 
+const Real kFlatAsymmetry = 0.85;
+
+struct FlatLayer {
+  Vec3 k;         // fade x opacity x air transmittance
+  Vec3 radiance;  // the slab's radiance
+};
+
+// The flat layer along dir (ground: the distance to the ground, 3e38 when the ray misses it).
+FlatLayer flatLayerAlong(Vec3 dir, Real ground) {
+  FlatLayer none;
+  none.k = Vec3(0.0);
+  none.radiance = Vec3(0.0);
+  if (cloudFrame.flatLayer.z < 0.5) return none;
+  Vec3 cam = planetPosition(atmosphere, frame.cameraPosition_m.xyz);
+  Real r = length(cam), mu = dot(cam, dir) / r;
+  Real R = atmosphere.bottomRadius_m + cloudFrame.flatLayer.x;
+  Real c = (r - R) * (r + R);  // > 0 above the layer
+  Real disc = (r * mu) * (r * mu) - c;
+  if (disc < 0.0 || (c >= 0.0 && mu >= 0.0)) return none;
+  Real q = sqrt(disc);
+  // Below: the far root; above: the near one, as c / (far root) without cancellation.
+  Real t = c < 0.0 ? -r * mu + q : c / (-r * mu + q);
+  if (t >= ground) return none;
+  Real fade = smoothstep(cloudFrame.flatFade.x, cloudFrame.flatFade.y, t);
+  Vec3 world = frame.cameraPosition_m.xyz + dir * t;
+  Vec2 uv = (world.xz - cloudFrame.coverageMap.xy) / (cloudFrame.coverageMap.z * cloudFrame.coverageMap.w);
+  if (any(lessThan(uv, Vec2(0.0))) || any(greaterThan(uv, Vec2(1.0)))) return none;
+  Real coverage = textureLod(coverageMap, uv, 0.0).r;
+  Vec3 up = normalize(planetPosition(atmosphere, world));
+  Real slant = max(abs(dot(up, dir)), 0.05);
+  Real tauCloud = cloudFrame.flatLayer.y;
+  Real opacity = 1.0 - exp(-min(coverage * cloudFrame.flatLayer.w * tauCloud / slant, 30.0));
+  PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
+  Vec3 irradiance = atmosphere.solarIrradiance * light.sunTransmittance * max(dot(up, cloudFrame.toSun.xyz), 0.0) +
+                    light.skyIrradiance;
+  Real transmitted = 1.0 / (1.0 + 0.75 * (1.0 - kFlatAsymmetry) * tauCloud);
+  Real fromAbove = dot(up, dir) < 0.0 ? 1.0 : 0.0;
+  FlatLayer l;
+  l.radiance = irradiance * (mix(transmitted, 1.0 - transmitted, fromAbove) / ATMO_PI);
+  // Seen from above the layer the ray goes on to the ground: the transmittance ratio must be
+  // taken on that branch (the sky branch clamps both ends to the horizon, giving no air at all).
+  l.k = (fade * opacity) * transmittanceAlongRay(atmosphere, r, mu, t, rayIntersectsGround(atmosphere, r, mu));
+  return l;
+}
+
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   ivec2 size = imageSize(outImage);
@@ -55,6 +125,9 @@ void main() {
   Real ground = distanceToGround(atmosphere, frame.cameraPosition_m.xyz, dir);
   Real tMax = frame.aerial.x;
   if (ground >= 0.0) tMax = min(tMax, ground);
+  FlatLayer layer = flatLayerAlong(dir, ground >= 0.0 ? ground : 3.0e38);
+  imageStore(outFlatK, p, vec4(layer.k, ground >= 0.0 ? 1.0 : 0.0));
+  imageStore(outFlatE, p, vec4(layer.k * layer.radiance, 0.0));
   ivec2 depthSize = imageSize(cloudDepth);
   if (push.hasDepth != 0u)
     tMax = min(tMax, imageLoad(cloudDepth, clamp(ivec2(pixel / frame.projection.zw * vec2(depthSize)), ivec2(0), depthSize - 1)).x);

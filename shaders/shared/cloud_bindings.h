@@ -40,9 +40,9 @@
 #define CLOUD_COMPOSITE_ATMOSPHERE 4
 #define CLOUD_COMPOSITE_FRAME 5
 #define CLOUD_COMPOSITE_CLOUD_FRAME 6        // uniform CloudFrameParams (the flat layer)
-#define CLOUD_COMPOSITE_COVERAGE 7           // sampler2D R16F: coverage around the camera
-#define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's tables, for the flat layer's light
-#define CLOUD_COMPOSITE_IRRADIANCE 9
+#define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's transmittance table, for the sun disk
+#define CLOUD_COMPOSITE_FLAT_K 7             // the flat layer from the shafts pass (CLOUD_SHAFT_FLAT_*)
+#define CLOUD_COMPOSITE_FLAT_E 9
 #define CLOUD_COMPOSITE_SHAFTS 10            // RGBA16F: in-scatter the clouds' shadow removes, at the shafts' resolution
 // Light shafts (compute, at 1/CLOUD_SHAFT_DOWNSCALE of the output).
 #define CLOUD_SHAFT_DOWNSCALE 4
@@ -55,4 +55,10 @@
 #define CLOUD_SHAFT_SHADOW 5                 // sampler2D RGBA16F: (transmittance, low_km, high_km) per sun ray
 #define CLOUD_SHAFT_DEPTH 6                  // the particles' nearest-layer depth
 #define CLOUD_SHAFT_OUT 7
+// The distant flat layer, at the same resolution (behind = sky x (1 - K) + E, see shafts.comp).
+#define CLOUD_SHAFT_COVERAGE 8               // sampler2D R16F: coverage around the camera
+#define CLOUD_SHAFT_TRANSMITTANCE 9          // the atmosphere's tables, for the flat layer's light
+#define CLOUD_SHAFT_IRRADIANCE 10
+#define CLOUD_SHAFT_FLAT_K 11                // RGBA16F: rgb K, a 1 where the ray meets the ground
+#define CLOUD_SHAFT_FLAT_E 12                // RGBA16F: rgb E
 #endif
