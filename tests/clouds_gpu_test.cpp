@@ -16,6 +16,7 @@
 #include "gpu_fixture.hpp"
 #include "lut_fixture.hpp"
 #include "lut/noise.hpp"
+#include "lut/particle_lib.hpp"
 #include "shared/prelude.h"
 
 namespace cumulus::clouds {
@@ -218,9 +219,11 @@ TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
 TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
   // The proxy the rasterizer draws changes with the camera's distance (lib/particle.glsl): the
   // bounding box's far faces from inside or near a particle, the silhouette polygon from
-  // further away. Each case matches the ray march pixel by pixel, with both paths; a proxy that
-  // misses pixels or is culled away loses the particle there. The camera is 50 m up, so the
-  // ground cuts nothing.
+  // further away. Each case matches the ray march pixel by pixel, volume-aware in front of a
+  // second particle and alone with plain alpha blending (its own pipeline, the same proxy); a
+  // proxy that misses pixels or is culled away loses the particle there. The compute path,
+  // which bins exact screen rectangles and draws no proxy, runs the same cases as a control.
+  // The camera is 50 m up, so the ground cuts nothing.
   request_.camera.position_m = {0.0, 50.0, 0.0};
   const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
   const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
@@ -229,32 +232,47 @@ TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
   struct Case {
     const char* name;
     Ellipsoid e;
+    double minDistance, maxDistance;  // of the camera from the centre, in the unit-sphere frame
   };
+  // Radii (3, 2.5, 4) along (right, up, back): the second case puts the camera at (0.7, 0.7, 0.7)
+  // in the particle's unit frame, inside its box but 1.21 radii out.
   const Case cases[] = {
-      {"camera inside", {forward * 1.0, axes, {3.0, 2.5, 4.0}, 0.3, 1.0}},
-      {"inside the box, outside the ellipsoid", {forward * 4.0 + right * 2.6 + up * 2.3, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}},
-      {"just beyond the box threshold", {forward * 5.4 + right * 0.5, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}},
+      {"camera inside", {forward * 1.0, axes, {3.0, 2.5, 4.0}, 0.3, 1.0}, 0.0, 1.0},
+      {"inside the box, outside the ellipsoid", {forward * 2.8 - right * 2.1 - up * 1.75, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}, 1.0,
+       lut::ref::PROXY_MIN_DISTANCE},
+      {"just beyond the box threshold", {forward * 5.4 + right * 0.5, axes, {3.0, 2.5, 4.0}, 0.4, 1.0},
+       lut::ref::PROXY_MIN_DISTANCE, 1.5},
   };
+  for (const Case& c : cases) {
+    glm::dvec3 e;
+    for (int i = 0; i < 3; ++i) e[i] = glm::dot(-c.e.centre_m, c.e.axes[i]) / c.e.radii_m[i];
+    ASSERT_GT(glm::length(e), c.minDistance) << c.name;
+    ASSERT_LT(glm::length(e), c.maxDistance) << c.name;
+  }
   for (CloudPass* pass : {pass_, computePass_})
-    for (const Case& c : cases) {
-      SCOPED_TRACE(std::string(toString(pass->path())) + ", " + c.name);
-      const auto got = render({behind, c.e}, Blending::Volume, 1, pass);
-      int failures = 0, covered = 0;
-      for (int y = 0; y < request_.output.height; ++y)
-        for (int x = 0; x < request_.output.width; ++x) {
-          const glm::dvec3 dir = rayOf(x, y);
-          std::vector<test::Segment> segs;
-          for (const auto* e : {&behind, &c.e})
-            if (auto sgm = chord(*e, dir)) segs.push_back(*sgm);
-          covered += chord(c.e, dir) ? 1 : 0;
-          const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
-          const glm::vec4 px = got[size_t(y * request_.output.width + x)];
-          if (std::abs(px.x - ref.radiance) > kHalfTolerance * ref.radiance + kAbsTolerance && ++failures <= 3)
-            ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << px.x << ", march " << ref.radiance;
-        }
-      EXPECT_EQ(failures, 0);
-      EXPECT_GT(covered, request_.output.width * request_.output.height / 10) << "the particle must fill part of the view";
-    }
+    for (const Case& c : cases)
+      for (Blending blending : {Blending::Volume, Blending::Alpha}) {
+        SCOPED_TRACE(std::string(toString(pass->path())) + ", " + c.name + (blending == Blending::Alpha ? ", alpha" : ""));
+        // Alpha blending of one particle is exact; of two overlapping ones it is not.
+        std::vector<Ellipsoid> scene = {c.e};
+        if (blending == Blending::Volume) scene.insert(scene.begin(), behind);
+        const auto got = render(scene, blending, 1, pass);
+        int failures = 0, covered = 0;
+        for (int y = 0; y < request_.output.height; ++y)
+          for (int x = 0; x < request_.output.width; ++x) {
+            const glm::dvec3 dir = rayOf(x, y);
+            std::vector<test::Segment> segs;
+            for (const auto& e : scene)
+              if (auto sgm = chord(e, dir)) segs.push_back(*sgm);
+            covered += chord(c.e, dir) ? 1 : 0;
+            const auto ref = test::marchEmissionAbsorption(segs, kMarchSteps);
+            const glm::vec4 px = got[size_t(y * request_.output.width + x)];
+            if (std::abs(px.x - ref.radiance) > kHalfTolerance * ref.radiance + kAbsTolerance && ++failures <= 3)
+              ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << px.x << ", march " << ref.radiance;
+          }
+        EXPECT_EQ(failures, 0);
+        EXPECT_GT(covered, request_.output.width * request_.output.height / 10) << "the particle must fill part of the view";
+      }
 }
 
 TEST_F(CloudsGpu, OrderedCompactionKeepsThoseInViewInOrder) {

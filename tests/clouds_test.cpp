@@ -92,7 +92,7 @@ TEST(Particles, NoPoppingAlongACameraPathAcrossRingBoundaries) {
   };
   // Ring 0 is 16 x 300 m: its edges, where it hands over to ring 1, are ~2.4 km out; walking
   // 3 km in 25 m steps sweeps every particle of the inner rings across a boundary.
-  const double sigmaMax = 0.03 * s.density;
+  const double sigmaMax = kSigmaBase_per_m * s.density;
   const double kMaxStepChange = 0.08;  // of the full extinction per 25 m step (band: 600 m)
   auto prev = weights({0.0, 2.0, 0.0});
   for (int step = 1; step <= 120; ++step) {
@@ -366,11 +366,32 @@ TEST(SunShadowMap, AParticleShadowsTheAirBelowItByItsChord) {
 namespace proxy {
 using glm::dvec2;
 using glm::dvec3;
-// The box's triangles as shaders/clouds/particles.vert draws them (corner bits: x, y, z).
-constexpr int kCubeIndex[36] = {0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
-                                2, 4, 6, 1, 3, 5, 3, 7, 5};
 double cross2(dvec2 a, dvec2 b) { return a.x * b.y - a.y * b.x; }
+dvec3 cubeCorner(int c) { return dvec3((c & 1) ? 1.0 : -1.0, (c & 2) ? 1.0 : -1.0, (c & 4) ? 1.0 : -1.0); }
 }  // namespace proxy
+
+TEST(ProxyGeometry, BoxCoversEveryFaceWoundOutwards) {
+  // The box the vertex shader draws near and inside a particle (lib/particle.glsl, boxCorner):
+  // 12 triangles, two per face, all wound outwards, so culling the near (front) faces keeps
+  // the far ones, which cover the view from inside.
+  using namespace proxy;
+  std::map<std::pair<int, int>, int> faces;  // (axis, sign) -> triangles
+  for (int t = 0; t < 12; ++t) {
+    dvec3 v[3];
+    for (int k = 0; k < 3; ++k) v[k] = cubeCorner(lut::ref::boxCorner(3 * t + k));
+    const dvec3 normal = glm::cross(v[1] - v[0], v[2] - v[0]);
+    const dvec3 centre = (v[0] + v[1] + v[2]) / 3.0;
+    EXPECT_GT(glm::dot(normal, centre), 0.0) << "triangle " << t << " wound inwards";
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (std::abs(normal[a]) > std::abs(normal[axis])) axis = a;
+    EXPECT_DOUBLE_EQ(std::abs(normal[axis]), 4.0) << "triangle " << t << " is not half a face";
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(v[k][axis], normal[axis] > 0.0 ? 1.0 : -1.0) << "triangle " << t;
+    ++faces[{axis, normal[axis] > 0.0 ? 1 : -1}];
+  }
+  EXPECT_EQ(faces.size(), 6u);
+  for (const auto& [face, n] : faces) EXPECT_EQ(n, 2);
+}
 
 TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
   // The polygon the rasterizer draws for a particle seen from outside must contain the
@@ -437,16 +458,9 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     ASSERT_EQ(int(polygon.size()), PROXY_SIDES);
     // Every triangle of the fan is wound like the box's faces that face away from the camera
     // (the ones culling keeps): the same sign of cross(b - a, c - a) . (a - camera).
-    // The box's triangles are all wound outward, so those culling keeps (a far face: outward
-    // normal away from the camera) have cross(b - a, c - a) . a > 0 with the camera at the origin.
-    for (int t = 0; t < 12; ++t) {
-      dvec3 v[3];
-      for (int k = 0; k < 3; ++k) {
-        const int c = kCubeIndex[3 * t + k];
-        v[k] = centre + ax * ((c & 1) ? 1.0 : -1.0) + ay * ((c & 2) ? 1.0 : -1.0) + az * ((c & 4) ? 1.0 : -1.0);
-      }
-      ASSERT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), (v[0] + v[1] + v[2]) / 3.0 - centre), 0.0) << "box triangle " << t;
-    }
+    // The box's triangles are wound outwards (BoxCoversEveryFaceWoundOutwards), so those culling
+    // keeps (far faces: outward normal away from the camera) have cross(b - a, c - a) . a > 0
+    // with the camera at the origin; the polygon's must too.
     for (int t = 0; t < 12; ++t) {
       dvec3 v[3];
       for (int k = 0; k < 3; ++k) v[k] = dvec3(P::silhouettePolygonVertex(centre, ax, ay, az, 3 * t + k));

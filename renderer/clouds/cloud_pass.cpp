@@ -38,7 +38,6 @@ constexpr vk::BindingDecl kCompositeBindings[] = {{CLOUD_COMPOSITE_SKYVIEW, kSto
                                                   {CLOUD_COMPOSITE_DEPTH, kStorageImage},
                                                   {CLOUD_COMPOSITE_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                   {CLOUD_COMPOSITE_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
-                                                  {CLOUD_COMPOSITE_CLOUD_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                                   {CLOUD_COMPOSITE_TRANSMITTANCE, kStorageImage},
                                                   {CLOUD_COMPOSITE_FLAT_K, kStorageImage},
                                                   {CLOUD_COMPOSITE_FLAT_E, kStorageImage},
@@ -102,7 +101,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
   // The triangles wind counter-clockwise seen from outside in world space, and the projection
   // keeps that on screen, so "front" faces are the near ones: culling them draws each box's far
   // faces, which also cover the screen when the camera is inside the box (the silhouette
-  // polygons are wound like far faces; ProxyGeometry.* and CloudsGpu.CameraInsideAParticle).
+  // polygons are wound like far faces; ProxyGeometry.* and CloudsGpu.CameraInsideOrNearAParticle).
   state.cullMode = VK_CULL_MODE_FRONT_BIT;
   state.premultipliedBlend = true;
   CUMULUS_ASSIGN(p->particles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles.frag",
@@ -320,7 +319,6 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                      Bind::storageImage(CLOUD_COMPOSITE_DEPTH, cloudDepth_),
                      Bind::buffer_(CLOUD_COMPOSITE_ATMOSPHERE, atm.paramsBuffer()),
                      Bind::buffer_(CLOUD_COMPOSITE_FRAME, atm.frameBuffer()),
-                     Bind::buffer_(CLOUD_COMPOSITE_CLOUD_FRAME, frameBuffer_),
                      Bind::storageImage(CLOUD_COMPOSITE_TRANSMITTANCE, atm.transmittance()),
                      Bind::storageImage(CLOUD_COMPOSITE_FLAT_K, flatK_),
                      Bind::storageImage(CLOUD_COMPOSITE_FLAT_E, flatE_),

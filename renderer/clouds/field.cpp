@@ -24,12 +24,6 @@ uint64_t mix(uint64_t x) {
   return x ^ (x >> 31);
 }
 double unit(uint64_t h) { return double(h >> 11) * (1.0 / 9007199254740992.0); }
-// Base extinction of cloud particles: with radii of 100-600 m, optical radii 1-20, the range
-// of the scattering LUT's levels (cumulus: ~0.02-0.1 per m). At the low end on purpose: each
-// particle is shaded as an isolated sphere, whose self-shadowing (dark centre, bright rim seen
-// from below) grows with its optical radius and at 0.03 per m read as rings on every particle;
-// the cloud-scale contrast comes from the occlusion walk over the particles instead.
-constexpr double kSigmaBase_per_m = 0.02;
 }  // namespace
 
 Result<Quality> qualityPreset(const std::string& name) {

@@ -37,6 +37,13 @@ struct WeatherMap {
 // coverage 0..1). Errors say what is wrong with the image.
 Result<WeatherMap> decodeWeatherMap(const std::string& pngBase64, glm::dvec2 extent_m);
 
+// Base extinction of cloud particles: with radii of 100-600 m, optical radii 1-20, the range
+// of the scattering LUT's levels (cumulus: ~0.02-0.1 per m). At the low end on purpose: each
+// particle is shaded as an isolated sphere, whose self-shadowing (dark centre, bright rim seen
+// from below) grows with its optical radius and at 0.03 per m read as rings on every particle;
+// the cloud-scale contrast comes from the occlusion walk over the particles instead.
+inline constexpr double kSigmaBase_per_m = 0.02;
+
 struct CloudSettings {
   double coverage = 0.5;           // 0..1: fraction of the sky the coverage field lets through
   double density = 1.0;            // multiplies the particles' extinction
@@ -58,7 +65,9 @@ double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
 // dominated the CPU cost of a frame's thousands of lookups.
 class CoverageField {
  public:
+  // Keeps a reference to `s` (copying would copy a weather map): `s` must outlive the field.
   explicit CoverageField(const CloudSettings& s) : s_(s), noise_(s.seed) {}
+  explicit CoverageField(CloudSettings&&) = delete;
   double at(glm::dvec2 xz_m) const;
 
  private:

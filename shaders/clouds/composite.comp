@@ -15,8 +15,6 @@
 #include "shared/prelude.h"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
-#include "shared/cloud_lut_constants.h"
-#include "shared/cloud_types.h"
 #include "shared/cloud_bindings.h"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = CLOUD_COMPOSITE_SKYVIEW, rgba32f) uniform readonly image2D skyViewLut;
@@ -25,7 +23,6 @@ layout(binding = CLOUD_COMPOSITE_DEPTH, r32f) uniform readonly image2D cloudDept
 layout(binding = CLOUD_COMPOSITE_OUT, rgba32f) uniform writeonly image2D outImage;
 layout(std140, binding = CLOUD_COMPOSITE_ATMOSPHERE) uniform AtmosphereBlock { AtmosphereParams atmosphere; };
 layout(std140, binding = CLOUD_COMPOSITE_FRAME) uniform SkyFrameBlock { SkyFrameParams frame; };
-layout(std140, binding = CLOUD_COMPOSITE_CLOUD_FRAME) uniform CloudFrame { CloudFrameParams cloudFrame; };
 layout(binding = CLOUD_COMPOSITE_TRANSMITTANCE, rgba32f) uniform readonly image2D transmittanceLut;
 layout(binding = CLOUD_COMPOSITE_FLAT_K, rgba16f) uniform readonly image2D flatK;
 layout(binding = CLOUD_COMPOSITE_FLAT_E, rgba16f) uniform readonly image2D flatE;

@@ -8,15 +8,13 @@
 #include "clouds/common.glsl"
 layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) readonly buffer Lights { CloudParticleLight lights[]; };
 layout(std430, binding = CLOUD_BINDING_VISIBLE) readonly buffer Visible { uint visible[]; };
-layout(location = 0) out vec3 outViewPos;          // camera-relative position on the box
+layout(location = 0) out vec3 outViewPos;          // camera-relative position on the proxy (polygon or box)
 layout(location = 1) flat out uint outParticle;
 layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x transmittance at the particle; a: occlusion
 layout(location = 3) flat out vec3 outAmbient;       // isotropic ambient radiance
 layout(location = 4) flat out vec3 outAerialTransmittance;
 layout(location = 5) flat out vec3 outAerialInscatter;
 
-const int kCubeIndex[PROXY_VERTICES] = int[PROXY_VERTICES](0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
-                                   2, 4, 6, 1, 3, 5, 3, 7, 5);
 void main() {
   uint index = visible[gl_InstanceIndex];
   CloudParticle p = particles[index];
@@ -24,7 +22,7 @@ void main() {
                                          p.axisZ.xyz * p.axisZ.w, gl_VertexIndex);
   Vec3 pos = polygon.xyz;
   if (polygon.w == 0.0) {
-    int corner = kCubeIndex[gl_VertexIndex];
+    int corner = boxCorner(gl_VertexIndex);
     Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
     pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
   }

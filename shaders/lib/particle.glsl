@@ -209,7 +209,19 @@ CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
 // with the camera inside) the caller draws the bounding box instead.
 #define PROXY_SIDES 14
 #define PROXY_VERTICES 36  // 12 triangles: the 14-gon's fan, or the box's 6 faces
+#if 3 * (PROXY_SIDES - 2) != PROXY_VERTICES || PROXY_VERTICES != 36
+#error "the polygon's fan and the box must have the same number of vertices"
+#endif
 const Real PROXY_MIN_DISTANCE = 1.25;
+
+// Corner (bit 0: +x, bit 1: +y, bit 2: +z of the unit cube) of the box's vertex `vertex`: 12
+// triangles wound counter-clockwise seen from outside (cross(b - a, c - a) points outwards),
+// packed 3 bits per vertex, 9 vertices per word.
+CUMULUS_FN int boxCorner(int vertex) {
+  int word = vertex / 9;
+  int bits = word == 0 ? 112304720 : (word == 1 ? 77992381 : (word == 2 ? 42198770 : 99529634));
+  return (bits >> (3 * (vertex % 9))) & 7;
+}
 
 // Vertex `vertex` (0 .. PROXY_VERTICES - 1) of the silhouette polygon of the ellipsoid with
 // centre `centre` and semi-axes ax, ay, az (orthogonal; unit direction x radius) in a frame with

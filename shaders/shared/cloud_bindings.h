@@ -39,7 +39,6 @@
 #define CLOUD_COMPOSITE_DEPTH 3              // at the particles' resolution
 #define CLOUD_COMPOSITE_ATMOSPHERE 4
 #define CLOUD_COMPOSITE_FRAME 5
-#define CLOUD_COMPOSITE_CLOUD_FRAME 6        // uniform CloudFrameParams (the flat layer)
 #define CLOUD_COMPOSITE_TRANSMITTANCE 8      // the atmosphere's transmittance table, for the sun disk
 #define CLOUD_COMPOSITE_FLAT_K 7             // the flat layer from the shafts pass (CLOUD_SHAFT_FLAT_*)
 #define CLOUD_COMPOSITE_FLAT_E 9

@@ -42,7 +42,7 @@ struct CloudFrameParams {
   Vec4 lut;            // x = scattering optical radius of level 0, y = ambient scale, zw unused
   Vec4 scatSize;       // scattering LUT size
   Vec4 odSize;         // optical-depth LUT size
-  // The distant flat layer (clouds/composite.comp), taking over from the particles.
+  // The distant flat layer (clouds/shafts.comp), taking over from the particles.
   Vec4 flatLayer;      // x = altitude of its middle (m), y = vertical optical thickness of a cloud, z = 1: on, w = fill fraction
   Vec4 flatFade;       // x, y = distances (m) over which the particles fade out and the layer in
   Vec4 coverageMap;    // xy = world (x, z) of the coverage texture's corner (m), z = texel size (m), w = texels per side
