@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 
 #include "common/base64.hpp"
@@ -292,6 +293,40 @@ TEST(GoldenClouds, PortableComputePathMatchesTheRasterOrderGolden) {
   EXPECT_EQ((*r)->cloudBlendPath(), clouds::BlendPath::Compute);
   test::expectNoValidationMessages((*r)->context());
   checkGolden("clouds_midday", out->image);
+}
+
+TEST(PassTiming, SerialPassesRenderTheSameBytesAndEachGetsItsTime) {
+  // Serial timing submits every pass on its own (vk/timer.hpp): the passes must still run in
+  // order and see each other's writes, so the image is the timestamp path's to the bit, with no
+  // validation message; and every device pass of the cloud frame is listed with its own time.
+  RendererOptions o;
+  o.vulkan = test::validatedOptions();
+  o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+  o.passTiming = vk::PassTiming::Serial;
+  auto r = Renderer::create(o);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ((*r)->passTiming(), vk::PassTiming::Serial);
+  const RenderRequest req = loadScene("clouds_midday");
+  auto serial = (*r)->render(req);
+  ASSERT_TRUE(serial.ok()) << serial.error().message;
+  test::expectNoValidationMessages((*r)->context());
+  const image::FloatImage reference = render(req);
+  ASSERT_EQ(serial->image.rgba.size(), reference.rgba.size());
+  EXPECT_EQ(std::memcmp(serial->image.rgba.data(), reference.rgba.data(), reference.rgba.size() * sizeof(float)), 0);
+  std::vector<std::string> device;
+  double sum_ms = 0.0, wall_ms = -1.0;
+  for (const auto& p : serial->passes) {
+    if (p.name == "wall.device") wall_ms = p.ms;
+    if (p.name.rfind("cpu.", 0) == 0 || p.name.rfind("wall.", 0) == 0) continue;
+    device.push_back(p.name);
+    EXPECT_GT(p.ms, 0.0) << p.name;
+    sum_ms += p.ms;
+  }
+  const std::vector<std::string> expected = {"atmosphere.skyview", "atmosphere.aerial", "clouds.light+cull", "clouds.particles",
+                                             "clouds.resolve", "clouds.shafts+flat", "clouds.composite"};
+  EXPECT_EQ(device, expected);
+  // The passes' submissions lie inside the frame's submission as the host timed it.
+  EXPECT_LE(sum_ms, wall_ms);
 }
 
 // Temporal stability: how much of the image changes between two renders, away from cloud edges

@@ -152,10 +152,15 @@ TEST_F(GpuTest, MissingShaderIsAnError) {
   EXPECT_EQ(prog.error().kind, ErrorKind::NotFound);
 }
 
-TEST_F(GpuTest, TimestampsReportEachPass) {
+// Both ways of timing passes: timestamps in the frame's command buffer, and one host-timed
+// submission per pass (which must run the passes in order, each seeing the previous one's writes).
+class PassTimingTest : public GpuTest, public ::testing::WithParamInterface<vk::PassTiming> {};
+
+TEST_P(PassTimingTest, ReportsEachPass) {
   auto& ctx = gpu();
-  auto timer = vk::GpuTimer::create(ctx, 4);
+  auto timer = vk::GpuTimer::create(ctx, 4, GetParam());
   ASSERT_TRUE(timer.ok());
+  EXPECT_EQ(timer->timing(), GetParam());
   auto buf = vk::Buffer::create(ctx, 64 * 64 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal);
   ASSERT_TRUE(buf.ok());
   const vk::BindingDecl decls[] = {{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
@@ -169,13 +174,13 @@ TEST_F(GpuTest, TimestampsReportEachPass) {
   const uint32_t small = 10, large = 20000;
   ASSERT_TRUE(ctx.submitAndWait([&](VkCommandBuffer cmd) {
                    timer->reset(cmd);
-                   timer->begin(cmd, "small");
-                   vk::dispatch(cmd, *prog, *set, &small, sizeof small, {4096, 1, 1}, {64, 1, 1});
-                   timer->end(cmd);
+                   timer->pass(cmd, "small", [&](VkCommandBuffer c) {
+                     vk::dispatch(c, *prog, *set, &small, sizeof small, {4096, 1, 1}, {64, 1, 1});
+                   });
                    vk::fullBarrier(cmd);
-                   timer->begin(cmd, "large");
-                   vk::dispatch(cmd, *prog, *set, &large, sizeof large, {4096, 1, 1}, {64, 1, 1});
-                   timer->end(cmd);
+                   timer->pass(cmd, "large", [&](VkCommandBuffer c) {
+                     vk::dispatch(c, *prog, *set, &large, sizeof large, {4096, 1, 1}, {64, 1, 1});
+                   });
                    vk::fullBarrier(cmd);
                  }).ok());
   auto times = timer->results(ctx);
@@ -186,6 +191,19 @@ TEST_F(GpuTest, TimestampsReportEachPass) {
   EXPECT_GE((*times)[0].ms, 0.0);
   // 2000x the work: the device time must show it (a ratio in one run, not an absolute figure).
   EXPECT_GT((*times)[1].ms, (*times)[0].ms);
+}
+
+INSTANTIATE_TEST_SUITE_P(Timing, PassTimingTest, ::testing::Values(vk::PassTiming::Timestamps, vk::PassTiming::Serial),
+                         [](const auto& p) { return std::string(vk::toString(p.param)); });
+
+TEST(PassTiming, NamesParse) {
+  auto serial = vk::parsePassTiming("serial"), timestamps = vk::parsePassTiming("timestamps");
+  ASSERT_TRUE(serial.ok() && timestamps.ok());
+  EXPECT_EQ(*serial, vk::PassTiming::Serial);
+  EXPECT_EQ(*timestamps, vk::PassTiming::Timestamps);
+  auto bad = vk::parsePassTiming("wall");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("timestamps, serial"), std::string::npos);
 }
 
 TEST(Submission, TimeoutBecomesDeviceLostNotAHang) {

@@ -136,17 +136,17 @@ Status Atmosphere::compute(PrecomputeReport& report) {
   CUMULUS_ASSIGN(vk::GpuTimer timer, vk::GpuTimer::create(ctx_, 4));
   CUMULUS_TRY(ctx_.submitAndWait([&](VkCommandBuffer cmd) {
     timer.reset(cmd);
-    timer.begin(cmd, "atmosphere.transmittance");
-    vk::dispatch(cmd, transmittanceProgram_, transmittanceSet_, nullptr, 0, sizes_.transmittance, kLocal);
-    timer.end(cmd);
+    timer.pass(cmd, "atmosphere.transmittance", [&](VkCommandBuffer c) {
+      vk::dispatch(c, transmittanceProgram_, transmittanceSet_, nullptr, 0, sizes_.transmittance, kLocal);
+    });
     computeToAll(cmd);
-    timer.begin(cmd, "atmosphere.multiscatter");
-    vk::dispatch(cmd, multiscatterProgram_, multiscatterSet_, nullptr, 0, sizes_.multiscatter, kLocal);
-    timer.end(cmd);
+    timer.pass(cmd, "atmosphere.multiscatter", [&](VkCommandBuffer c) {
+      vk::dispatch(c, multiscatterProgram_, multiscatterSet_, nullptr, 0, sizes_.multiscatter, kLocal);
+    });
     computeToAll(cmd);
-    timer.begin(cmd, "atmosphere.irradiance");
-    vk::dispatch(cmd, irradianceProgram_, irradianceSet_, nullptr, 0, sizes_.irradiance, kLocal);
-    timer.end(cmd);
+    timer.pass(cmd, "atmosphere.irradiance", [&](VkCommandBuffer c) {
+      vk::dispatch(c, irradianceProgram_, irradianceSet_, nullptr, 0, sizes_.irradiance, kLocal);
+    });
     computeToAll(cmd);
   }));
   CUMULUS_ASSIGN(report.passes, timer.results(ctx_));
@@ -183,31 +183,31 @@ void Atmosphere::setFrame(const gpu::SkyFrameParams& frame) {
 }
 
 void Atmosphere::recordSkyView(VkCommandBuffer cmd, vk::GpuTimer* timer) {
-  if (timer) timer->begin(cmd, "atmosphere.skyview");
-  vk::dispatch(cmd, skyViewProgram_, skyViewSet_, nullptr, 0, sizes_.skyView, kLocal);
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "atmosphere.skyview", [&](VkCommandBuffer c) {
+    vk::dispatch(c, skyViewProgram_, skyViewSet_, nullptr, 0, sizes_.skyView, kLocal);
+  });
   computeToAll(cmd);
 }
 
 void Atmosphere::recordAerial(VkCommandBuffer cmd, vk::GpuTimer* timer) {
-  if (timer) timer->begin(cmd, "atmosphere.aerial");
-  vk::dispatch(cmd, aerialProgram_, aerialSet_, nullptr, 0, {sizes_.aerial.width, sizes_.aerial.height, 1}, kLocal);
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "atmosphere.aerial", [&](VkCommandBuffer c) {
+    vk::dispatch(c, aerialProgram_, aerialSet_, nullptr, 0, {sizes_.aerial.width, sizes_.aerial.height, 1}, kLocal);
+  });
   computeToAll(cmd);
 }
 
 void Atmosphere::recordSky(VkCommandBuffer cmd, const vk::Image& target, vk::GpuTimer* timer) {
-  if (timer) timer->begin(cmd, "atmosphere.sky");
-  // Earlier reads or writes of the target (a previous frame, a readback) finish first.
-  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT);
-  // Every pixel is written.
-  vk::beginColorRendering(cmd, target, VK_ATTACHMENT_LOAD_OP_DONT_CARE);
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.pipeline());
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.layout(), 0, 1, &skySet_, 0, nullptr);
-  vkCmdDraw(cmd, 3, 1, 0, 0);
-  vkCmdEndRendering(cmd);
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "atmosphere.sky", [&](VkCommandBuffer c) {
+    // Earlier reads or writes of the target (a previous frame, a readback) finish first.
+    vk::barrier(c, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT);
+    // Every pixel is written.
+    vk::beginColorRendering(c, target, VK_ATTACHMENT_LOAD_OP_DONT_CARE);
+    vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.pipeline());
+    vkCmdBindDescriptorSets(c, VK_PIPELINE_BIND_POINT_GRAPHICS, skyProgram_.layout(), 0, 1, &skySet_, 0, nullptr);
+    vkCmdDraw(c, 3, 1, 0, 0);
+    vkCmdEndRendering(c);
+  });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
               VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);
 }

@@ -251,24 +251,24 @@ void CloudPass::drawParticles(VkCommandBuffer cmd, const vk::Program& program, V
 Status CloudPass::recordVolumeRasterOrder(VkCommandBuffer cmd, VkDescriptorSet particleSet, VkDescriptorSet resolveSet,
                                           vk::GpuTimer* timer) {
   const vk::Extent3 e = cloudTarget_.extent();
-  if (timer) timer->begin(cmd, "clouds.particles");
-  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
-              VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT |
-                  VK_ACCESS_2_INPUT_ATTACHMENT_READ_BIT);
-  // No open layer (tau 0), nothing behind (transmittance 1).
-  const VkClearColorValue clear[CLOUD_LAYER_ATTACHMENTS] = {{{0.0f, 0.0f, 0.0f, 0.0f}},
-                                                            {{0.0f, 0.0f, 0.0f, 0.0f}},
-                                                            {{0.0f, 0.0f, 0.0f, 1.0f}}};
-  layerPass_.begin(cmd, layerFramebuffer_.get(), e, clear);
-  drawParticles(cmd, volumeParticles_, particleSet);
-  vkCmdEndRenderPass(cmd);
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "clouds.particles", [&](VkCommandBuffer c) {
+    vk::barrier(c, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
+                VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT |
+                    VK_ACCESS_2_INPUT_ATTACHMENT_READ_BIT);
+    // No open layer (tau 0), nothing behind (transmittance 1).
+    const VkClearColorValue clear[CLOUD_LAYER_ATTACHMENTS] = {{{0.0f, 0.0f, 0.0f, 0.0f}},
+                                                              {{0.0f, 0.0f, 0.0f, 0.0f}},
+                                                              {{0.0f, 0.0f, 0.0f, 1.0f}}};
+    layerPass_.begin(c, layerFramebuffer_.get(), e, clear);
+    drawParticles(c, volumeParticles_, particleSet);
+    vkCmdEndRenderPass(c);
+  });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
               VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
-  if (timer) timer->begin(cmd, "clouds.resolve");
-  vk::dispatch(cmd, resolve_, resolveSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "clouds.resolve", [&](VkCommandBuffer c) {
+    vk::dispatch(c, resolve_, resolveSet, nullptr, 0, {e.width, e.height, 1}, {8, 8, 1});
+  });
   return {};
 }
 
@@ -340,22 +340,22 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   CUMULUS_ASSIGN(VkDescriptorSet shaftSet, arena_.set(ctx_, shafts_, sb));
 
   const vk::Extent3 e = out.extent();
-  if (timer) timer->begin(cmd, "clouds.light+cull");
-  vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
-  vk::dispatch(cmd, light_, lightSet, &count_, sizeof count_, {std::max(count_, 1u), 1, 1}, {64, 1, 1});
-  // The raster paths draw only the particles in view; the compute path's tile lists already
-  // leave out the rest.
-  if (!compute) vk::dispatch(cmd, cull_, cullSet, &count_, sizeof count_, {1, 1, 1}, {1, 1, 1});
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "clouds.light+cull", [&](VkCommandBuffer c) {
+    vk::barrier(c, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
+    vk::dispatch(c, light_, lightSet, &count_, sizeof count_, {std::max(count_, 1u), 1, 1}, {64, 1, 1});
+    // The raster paths draw only the particles in view; the compute path's tile lists already
+    // leave out the rest.
+    if (!compute) vk::dispatch(c, cull_, cullSet, &count_, sizeof count_, {1, 1, 1}, {1, 1, 1});
+  });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_2_DRAW_INDIRECT_BIT,
               VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_INDIRECT_COMMAND_READ_BIT);
   if (compute) {
-    if (timer) timer->begin(cmd, "clouds.particles");
     const vk::Extent3 low = cloudTarget_.extent();
-    vk::dispatch(cmd, blend_, particleSet, nullptr, 0, {low.width, low.height, 1}, {CLOUD_TILE_SIZE, CLOUD_TILE_SIZE, 1});
-    if (timer) timer->end(cmd);
+    vk::timedPass(timer, cmd, "clouds.particles", [&](VkCommandBuffer c) {
+      vk::dispatch(c, blend_, particleSet, nullptr, 0, {low.width, low.height, 1}, {CLOUD_TILE_SIZE, CLOUD_TILE_SIZE, 1});
+    });
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                 VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   } else if (volume) {
@@ -369,29 +369,29 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                 VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   } else {
-    if (timer) timer->begin(cmd, "clouds.particles");
-    vk::barrier(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
-                VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
-                VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT);
-    // Cleared: transparent (0, 0, 0, 0).
-    vk::beginColorRendering(cmd, cloudTarget_, VK_ATTACHMENT_LOAD_OP_CLEAR);
-    drawParticles(cmd, particles_, particleSet);
-    vkCmdEndRendering(cmd);
-    if (timer) timer->end(cmd);
+    vk::timedPass(timer, cmd, "clouds.particles", [&](VkCommandBuffer c) {
+      vk::barrier(c, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT,
+                  VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
+                  VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_COLOR_ATTACHMENT_READ_BIT);
+      // Cleared: transparent (0, 0, 0, 0).
+      vk::beginColorRendering(c, cloudTarget_, VK_ATTACHMENT_LOAD_OP_CLEAR);
+      drawParticles(c, particles_, particleSet);
+      vkCmdEndRendering(c);
+    });
     vk::barrier(cmd, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT,
                 VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   }
   // Plain alpha blending keeps no depth: its clouds are taken as in front of the ground.
   const uint32_t hasDepth = volume ? 1u : 0u;
-  if (timer) timer->begin(cmd, "clouds.shafts+flat");
   const vk::Extent3 se = shaftImage_.extent();
-  vk::dispatch(cmd, shafts_, shaftSet, &hasDepth, sizeof hasDepth, {se.width, se.height, 1}, {8, 8, 1});
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "clouds.shafts+flat", [&](VkCommandBuffer c) {
+    vk::dispatch(c, shafts_, shaftSet, &hasDepth, sizeof hasDepth, {se.width, se.height, 1}, {8, 8, 1});
+  });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
-  if (timer) timer->begin(cmd, "clouds.composite");
-  vk::dispatch(cmd, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {8, 8, 1});
-  if (timer) timer->end(cmd);
+  vk::timedPass(timer, cmd, "clouds.composite", [&](VkCommandBuffer c) {
+    vk::dispatch(c, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {8, 8, 1});
+  });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);
   return {};

@@ -18,7 +18,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(const RendererOptions& option
   std::unique_ptr<Renderer> r(new Renderer());
   CUMULUS_ASSIGN(r->ctx_, vk::Context::create(options.vulkan));
   CUMULUS_ASSIGN(r->atmosphere_, atmosphere::Atmosphere::create(*r->ctx_, options.lutSizes));
-  CUMULUS_ASSIGN(r->timer_, vk::GpuTimer::create(*r->ctx_, 16));
+  const vk::PassTiming timing = options.passTiming.value_or(
+      r->ctx_->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU ? vk::PassTiming::Serial : vk::PassTiming::Timestamps);
+  CUMULUS_ASSIGN(r->timer_, vk::GpuTimer::create(*r->ctx_, 16, timing));
   if (options.useCache) r->cache_.emplace(BlobCache::resolveDir(options.cacheDir));
   r->cloudBlendPath_ = options.cloudBlendPath;
   if (const char* e = std::getenv("CUMULUS_CLOUD_PATH"); e && *e && r->cloudBlendPath_ == clouds::BlendPath::Auto) {

@@ -3,6 +3,7 @@
 // linear HDR image. Not thread-safe: one thread (the render worker) owns a Renderer.
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,11 +32,14 @@ struct RendererOptions {
   // How volume-aware blending runs; Auto also reads $CUMULUS_CLOUD_PATH (auto, raster-order,
   // compute), so any tool can force the portable path on a device that has the fast one.
   clouds::BlendPath cloudBlendPath = clouds::BlendPath::Auto;
+  // How RenderOutput::passes are timed (vk/timer.hpp); nullopt: Serial on a CPU device, whose
+  // timestamps misplace compute passes, Timestamps on any other.
+  std::optional<vk::PassTiming> passTiming = vk::PassTiming::Timestamps;
 };
 
 struct RenderOutput {
   image::FloatImage image;             // linear radiance, W m^-2 sr^-1 nm^-1 per RGB channel
-  std::vector<vk::PassTime> passes;    // device time per pass
+  std::vector<vk::PassTime> passes;    // device time per pass (Renderer::passTiming() says how measured)
   atmosphere::PrecomputeReport precompute;
   double wall_ms = 0.0;
 };
@@ -78,7 +82,9 @@ class Renderer {
   Result<const lut::CloudLutTables*> cloudLuts(const lut::CloudLutSettings& settings, lut::CloudLutReport* report);
 
   vk::Context& context() { return *ctx_; }
+  const vk::Context& context() const { return *ctx_; }
   // The blend path the cloud pass uses (after the first cloud render; Auto before).
+  vk::PassTiming passTiming() const { return timer_.timing(); }
   clouds::BlendPath cloudBlendPath() const { return cloudPass_ ? cloudPass_->path() : clouds::BlendPath::Auto; }
   atmosphere::Atmosphere& atmosphere() { return *atmosphere_; }
   const BlobCache* cache() const { return cache_ ? &*cache_ : nullptr; }

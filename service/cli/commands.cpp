@@ -36,6 +36,8 @@ commands:
       -o, --output BASE        output path without extension (default: cumulus-render)
       --format exr|png|both    override output.format
       --timings                print each pass's device time
+      --pass-timing auto|timestamps|serial   how (default auto: serial on a CPU device
+                               such as lavapipe, whose timestamps misplace compute passes)
       --repeat N               render N times and print median timings (implies --timings)
       --kind K                 frame (default: what camera.kind says), panorama (equirect),
                                cubemap, or sequence: --frames N images BASE_0000.exr ... with
@@ -58,6 +60,7 @@ commands:
   bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
                                clouds) after a warm-up, print per-pass and whole-frame medians
       --repeat N (7) --size WxH (1280x720; a cube map or panorama uses W only)
+      --pass-timing auto|timestamps|serial (auto), as for render
       --set PATH=VALUE[,...]   override request fields of every scene, e.g.
                                --set clouds.blending=alpha,clouds.quality=draft
   version                      print the renderer version
@@ -86,7 +89,7 @@ struct Options {
 const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
                                                "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set",
-                                               "--kind", "--frames", "--time-step"};
+                                               "--kind", "--frames", "--time-step", "--pass-timing"};
 const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
@@ -156,6 +159,15 @@ RendererOptions rendererOptions(const Options& o) {
   if (auto c = o.get("--cache-dir")) r.cacheDir = *c;
   r.useCache = !o.has("--no-cache");
   return r;
+}
+
+// --pass-timing of render and bench: "auto" (and no option) leave the choice to the renderer.
+Result<std::optional<vk::PassTiming>> passTimingOption(const Options& o) {
+  const auto v = o.get("--pass-timing");
+  if (!v || *v == "auto") return std::optional<vk::PassTiming>();
+  auto t = vk::parsePassTiming(*v);
+  if (!t) return makeError(ErrorKind::InvalidArgument, "--pass-timing must be auto, timestamps or serial, got '" + *v + "'");
+  return std::optional<vk::PassTiming>(*t);
 }
 
 void printPasses(const std::vector<vk::PassTime>& passes) {
@@ -258,11 +270,13 @@ Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat,
   return t;
 }
 
-void printTiming(const Timing& t, const RenderRequest& request, int repeat, const std::string& device) {
-  std::printf("time per pass (median of %d render%s, %ux%u, %s):\n", repeat, repeat > 1 ? "s" : "",
-              request.output.width, request.output.height, device.c_str());
-  // Device passes (timestamps), then the host's phases ("cpu.*") and the host's view of the
-  // whole submission ("wall.device"), which the device passes add up to.
+void printTiming(const Timing& t, const RenderRequest& request, int repeat, const Renderer& renderer) {
+  std::printf("time per pass (median of %d render%s, %ux%u, %s, %s pass timing):\n", repeat, repeat > 1 ? "s" : "",
+              request.output.width, request.output.height, renderer.context().chosenDevice().name.c_str(),
+              vk::toString(renderer.passTiming()));
+  // Device passes, then the host's phases ("cpu.*") and the host's view of the whole
+  // submission ("wall.device"; serial: every pass's submission and the frame's own), which the
+  // device passes add up to.
   double deviceMs = 0;
   for (const auto& name : t.order) {
     const double m = median(t.passMs.at(name));
@@ -323,7 +337,11 @@ int cmdBench(const Options& o) {
   if (names.empty()) names = {"sky", "clouds"};
   for (const auto& n : names)
     if (!kBenchScenes.count(n)) return usageError("unknown bench scene '" + n + "' (sky, clouds, sparse, overcast)");
-  auto renderer = Renderer::create(rendererOptions(o));
+  auto timing = passTimingOption(o);
+  if (!timing) return usageError(timing.error().message);
+  RendererOptions ro = rendererOptions(o);
+  ro.passTiming = *timing;
+  auto renderer = Renderer::create(ro);
   if (!renderer) return fail(renderer.error());
   for (const auto& n : names) {
     nlohmann::json body = nlohmann::json::parse(kBenchScenes.at(n));
@@ -344,7 +362,7 @@ int cmdBench(const Options& o) {
     const Timing t = timeRenders(**renderer, parsed.request, repeat, &out);
     if (!out) return fail(out.error());
     std::printf("scene %s (%zu particles):\n", n.c_str(), (*renderer)->lastParticleCount());
-    printTiming(t, parsed.request, repeat, (*renderer)->context().chosenDevice().name);
+    printTiming(t, parsed.request, repeat, **renderer);
   }
   return kExitOk;
 }
@@ -406,14 +424,19 @@ int cmdRender(const Options& o) {
   if (repeat > 1 && sequence) return usageError("--repeat is for a single image, not a sequence");
   const bool timings = o.has("--timings") || repeat > 1;
   const std::string base = o.get("--output").value_or("cumulus-render");
+  auto passTiming = passTimingOption(o);
+  if (!passTiming) return usageError(passTiming.error().message);
+  RendererOptions ro = rendererOptions(o);
+  // Without a timing report the passes are timed the way that costs the frame nothing.
+  ro.passTiming = timings || o.has("--pass-timing") ? *passTiming : std::optional(vk::PassTiming::Timestamps);
 
-  auto renderer = Renderer::create(rendererOptions(o));
+  auto renderer = Renderer::create(ro);
   if (!renderer) return fail(renderer.error());
   if (!sequence) {
     Result<RenderOutput> out = makeError(ErrorKind::Internal, "no render");
     const Timing timing = timeRenders(**renderer, plan->base, repeat, &out, !o.has("--quiet"));
     if (!out) return fail(out.error());
-    if (timings) printTiming(timing, plan->base, repeat, (*renderer)->context().chosenDevice().name);
+    if (timings) printTiming(timing, plan->base, repeat, **renderer);
     if (auto s = writeOutputs(plan->base, out->image, base); !s) return fail(s.error());
     return kExitOk;
   }
