@@ -461,12 +461,27 @@ TEST_F(Cli, BenchRejectsBadArguments) {
   EXPECT_EQ(run({"bench", "nosuch"}).exitCode, 2);
   EXPECT_EQ(run({"bench", "--repeat", "1"}).exitCode, 2);
   EXPECT_EQ(run({"bench", "--size", "10"}).exitCode, 2);
+  const RunResult timing = run({"bench", "--pass-timing", "wall"});
+  EXPECT_EQ(timing.exitCode, 2) << timing.describe();
+  EXPECT_TRUE(contains(timing.err, "--pass-timing must be auto, timestamps or serial, got 'wall'")) << timing.describe();
+}
+
+TEST_F(Cli, RenderRejectsAnUnknownPassTimingAndWritesNothing) {
+  writeText("s.json", kSmallScene);
+  const RunResult r = run({"render", "s.json", "--timings", "--pass-timing", "gpu", "-o", "x"});
+  EXPECT_EQ(r.exitCode, 2) << r.describe();
+  EXPECT_TRUE(contains(r.err, "--pass-timing")) << r.describe();
+  EXPECT_EQ(outputs(), std::vector<std::string>{"s.json"});
 }
 
 TEST_F(Cli, BenchPrintsMediansForTheSky) {
   const RunResult r = run({"bench", "sky", "--repeat", "3", "--size", "64x36"});
   ASSERT_EQ(r.exitCode, 0) << r.describe();
   EXPECT_TRUE(contains(r.out, "median of 3 renders")) << r.describe();
+  // lavapipe is a CPU device: auto timing is serial there, and the report says so.
+  if (contains(r.out, "llvmpipe")) {
+    EXPECT_TRUE(contains(r.out, "serial pass timing")) << r.describe();
+  }
   EXPECT_TRUE(contains(r.out, "atmosphere.sky")) << r.describe();
   EXPECT_TRUE(contains(r.out, "whole render")) << r.describe();
 }
