@@ -29,15 +29,19 @@ using test::kGoldenRelativeRmse;
 
 std::filesystem::path sceneDir() { return std::filesystem::path(CUMULUS_GOLDEN_DIR).parent_path() / "scenes"; }
 
+// Validation on; the reference-particle tables (~40 s to compute) cached in the build tree.
+// Cached tables are bit-identical to computed ones (CloudLutCache.* tests), so no golden depends
+// on what the cache holds.
+RendererOptions goldenRendererOptions() {
+  RendererOptions o;
+  o.vulkan = test::validatedOptions();
+  o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+  return o;
+}
+
 Renderer& renderer() {
   static std::unique_ptr<Renderer> r = [] {
-    RendererOptions o;
-    o.vulkan = test::validatedOptions();
-    // The reference-particle tables take ~40 s to compute; they are cached in the build tree.
-    // Cached tables are bit-identical to computed ones (CloudLutCache.* tests), so no golden
-    // depends on what the cache holds.
-    o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
-    auto made = Renderer::create(o);
+    auto made = Renderer::create(goldenRendererOptions());
     if (!made) {
       std::fprintf(stderr, "cannot create the renderer: %s\n", made.error().message.c_str());
       std::abort();
@@ -282,9 +286,7 @@ TEST(GoldenClouds, PortableComputePathMatchesTheRasterOrderGolden) {
   // The compute path (tile lists, one invocation per pixel) runs the same shading and merge as
   // the raster-order path; only the view ray is formed differently (camera basis vs the
   // interpolated box position), so they agree to float rounding, far inside the golden bound.
-  RendererOptions o;
-  o.vulkan = test::validatedOptions();
-  o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+  RendererOptions o = goldenRendererOptions();
   o.cloudBlendPath = clouds::BlendPath::Compute;
   auto r = Renderer::create(o);
   ASSERT_TRUE(r.ok()) << r.error().message;
@@ -299,9 +301,7 @@ TEST(PassTiming, SerialPassesRenderTheSameBytesAndEachGetsItsTime) {
   // Serial timing submits every pass on its own (vk/timer.hpp): the passes must still run in
   // order and see each other's writes, so the image is the timestamp path's to the bit, with no
   // validation message; and every device pass of the cloud frame is listed with its own time.
-  RendererOptions o;
-  o.vulkan = test::validatedOptions();
-  o.cacheDir = (std::filesystem::path(CUMULUS_TEST_OUT_DIR) / "lut-cache").string();
+  RendererOptions o = goldenRendererOptions();
   o.passTiming = vk::PassTiming::Serial;
   auto r = Renderer::create(o);
   ASSERT_TRUE(r.ok()) << r.error().message;
