@@ -6,6 +6,7 @@
 #include <map>
 #include <tuple>
 
+#include "clouds/diffusion_lib.hpp"
 #include "clouds/field.hpp"
 #include "clouds/shadow.hpp"
 #include "clouds/tiles.hpp"
@@ -136,6 +137,100 @@ lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
   return p;
 }
 
+// ---- light diffusing between particles (shaders/lib/diffusion.glsl)
+
+// A conservative slab of optical depth tau lit by a beam at normal incidence, scattering with a
+// Henyey-Greenstein phase function of asymmetry g: the fractions of the beam's photons that leave
+// through the lit side (R) and through the other (T), by Monte Carlo.
+std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int reflected = 0, transmitted = 0;
+  for (int n = 0; n < photons; ++n) {
+    double z = 0.0, mu = 1.0;  // optical depth below the lit side; direction cosine into the slab
+    for (;;) {
+      z += mu * -std::log(1.0 - u01(rng));
+      if (z < 0.0) { ++reflected; break; }
+      if (z > tau) { ++transmitted; break; }
+      // Henyey-Greenstein: the cosine of the deflection, then a uniform azimuth.
+      const double x = u01(rng);
+      const double k = (1.0 - g * g) / (1.0 - g + 2.0 * g * x);
+      const double cosT = std::abs(g) > 1e-6 ? (1.0 + g * g - k * k) / (2.0 * g) : 2.0 * x - 1.0;
+      const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT)), phi = 2.0 * 3.14159265358979323846 * u01(rng);
+      mu = mu * cosT + std::sqrt(std::max(0.0, 1.0 - mu * mu)) * sinT * std::cos(phi);
+    }
+  }
+  return {double(reflected) / photons, double(transmitted) / photons};
+}
+
+TEST(Diffusion, SlabConservesEnergyAndItsNetFlux) {
+  // The two-stream slab: what is reflected at the lit side and what leaves the other side (the
+  // diffuse stream plus the direct beam) add up to the beam, and the net flux downwards (direct
+  // plus diffuse away, less diffuse back) is the transmission at every depth: nothing is absorbed.
+  for (double g : {0.0, 0.85}) {
+    for (double tau : {0.3, 2.0, 10.0, 60.0}) {
+      const double R = ref::diffuseFluxes(0.0, tau, g).y;
+      const double T = ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau);
+      EXPECT_NEAR(R + T, 1.0, 1e-12) << g << " " << tau;
+      EXPECT_NEAR(ref::diffuseFluxes(0.0, tau, g).x, 0.0, 1e-12) << "no diffuse light enters the lit side";
+      EXPECT_NEAR(ref::diffuseFluxes(tau, 0.0, g).y, 0.0, 1e-12) << "none comes back through the other";
+      for (double f : {0.25, 0.5, 0.75}) {
+        const glm::dvec2 d = ref::diffuseFluxes(f * tau, (1.0 - f) * tau, g);
+        EXPECT_NEAR(d.x + std::exp(-f * tau) - d.y, T, 1e-12) << g << " " << tau << " " << f;
+      }
+    }
+  }
+}
+
+TEST(Diffusion, SlabMatchesMonteCarlo) {
+  // Reflection and transmission of slabs as deep as the particles' columns (optical depth 5-60)
+  // with the cloud's asymmetry, against a Monte Carlo of the same slab (20000 photons: a standard
+  // error below 0.004). The two-stream approximation is not exact; kTwoStreamError bounds what it
+  // was measured to miss here, with room for the Monte Carlo's noise.
+  constexpr double kTwoStreamError = 0.05;
+  const double g = kDiffusionAsymmetry;
+  for (double tau : {5.0, 10.0, 20.0, 40.0, 60.0}) {
+    const auto [R, T] = monteCarloSlab(tau, g, 20000, 7);
+    EXPECT_NEAR(ref::diffuseFluxes(0.0, tau, g).y, R, kTwoStreamError) << tau;
+    EXPECT_NEAR(ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), T, kTwoStreamError) << tau;
+    std::printf("slab tau %.0f: two-stream R %.3f T %.3f, Monte Carlo R %.3f T %.3f\n", tau,
+                ref::diffuseFluxes(0.0, tau, g).y, ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), R, T);
+  }
+}
+
+TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
+  // With no other particle in its column the cloud adds nothing to what the particle's own
+  // tables give; under a deep cloud it gets the slab's transmitted light, and on top of one the
+  // light the cloud below sends back, both more than the particle alone would.
+  const double g = kDiffusionAsymmetry;
+  for (double selfToward : {0.0, 1.0, 8.0})
+    for (double selfAway : {0.0, 3.0}) {
+      const glm::dvec2 d = ref::cloudDiffuseFluxes(0.0, selfToward, selfAway, 0.0, 1.0, g);
+      EXPECT_NEAR(d.x, 0.0, 1e-12);
+      EXPECT_NEAR(d.y, 0.0, 1e-12);
+    }
+  const double others = 30.0;
+  const glm::dvec2 under = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), g);
+  EXPECT_NEAR(under.x, ref::diffuseFluxes(others + 2.0, 2.0, g).x, 1e-9);
+  EXPECT_GT(under.x, 0.1);
+  const glm::dvec2 onTop = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, g);
+  EXPECT_GT(onTop.y, 0.5 * ref::diffuseFluxes(0.0, others, g).y);
+  // A viewer looking towards the sun sees the stream that travels away from it, and the other way.
+  const glm::dvec3 toSun(0.0, 1.0, 0.0);
+  EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, toSun, toSun), 1.0 / 3.14159265358979323846, 1e-12);
+  EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, -toSun, toSun), 0.0, 1e-12);
+}
+
+TEST(Diffusion, DistancesToTheUnitSphere) {
+  EXPECT_NEAR(ref::distancesToUnitSphere({0.0, 0.0, 0.0}, {0.0, 0.0, 0.5}).x, 2.0, 1e-12);  // 1 / |d|
+  const glm::dvec2 d = ref::distancesToUnitSphere({0.5, 0.0, 0.0}, {1.0, 0.0, 0.0});
+  EXPECT_NEAR(d.x, 0.5, 1e-12);
+  EXPECT_NEAR(d.y, 1.5, 1e-12);
+  const glm::dvec2 off = ref::distancesToUnitSphere({0.0, 0.6, 0.0}, {1.0, 0.0, 0.0});
+  EXPECT_NEAR(off.x, 0.8, 1e-12);
+  EXPECT_NEAR(off.y, 0.8, 1e-12);
+}
+
 TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {
   // Two spheres stacked vertically, sun overhead: the lower one is in the upper one's shadow,
   // by exactly the upper one's transmittance along the vertical chord through its centre
@@ -160,6 +255,18 @@ TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {
   EXPECT_GT(near[0].extra.z, expected);
   EXPECT_LT(near[1].extra.z, 1.0f);
   EXPECT_LT(near[0].extra.z, near[1].extra.z);
+}
+
+TEST(LightOcclusion, StoresTheDepthAwayFromTheSun) {
+  // The same stacked pair: the upper one has the lower one's chord behind it, away from the sun;
+  // the lower one and the lone one nothing.
+  const float r = 200.0f, sigma = 0.01f;
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma),
+                                             sphereAt({5000, 1000, 0}, r, sigma)};
+  computeLightOcclusion(ps, {0, 1, 0}, 300.0);
+  EXPECT_NEAR(ps[1].extra.w, sigma * kMeanChordDensity * 2.0 * r, 1e-4);
+  EXPECT_NEAR(ps[0].extra.w, 0.0f, 1e-6f);
+  EXPECT_NEAR(ps[2].extra.w, 0.0f, 1e-6f);
 }
 
 TEST(LightOcclusion, DeterministicOnAFullField) {

@@ -10,6 +10,19 @@
 
 namespace cumulus::clouds {
 namespace {
+// Cloud shape from the coverage field's interior (0 at a cloud's edge, 1 inside it): particles
+// grow from kEdgeSize of their full size at the edge, and so does their extinction from
+// kEdgeDensity of it (thinner, smaller puffs fringe a cloud; larger, denser ones make its body, so
+// a cloud reads as a heap and not as a field of equal puffs); an upper layer k needs an interior
+// of at least kUpperLayerInterior x k (towers rise from the middle). Jitter moves a particle up to
+// kJitter / 2 cells from its cell's centre, which breaks up the grid.
+constexpr double kEdgeSize = 0.45;
+constexpr double kEdgeDensity = 0.4;
+constexpr double kUpperLayerInterior = 0.3;
+constexpr double kJitter = 0.8;
+// Horizontal radius in cells of a full-size particle: 0.63-1.04 (x 1.15 of the 0.55-0.9 range),
+// so that neighbours overlap into one body.
+constexpr double kRadiusScale = 1.15;
 constexpr double kPi = 3.14159265358979323846;
 double smoothstep(double e0, double e1, double x) {
   const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
@@ -52,7 +65,9 @@ Result<Quality> qualityPreset(const std::string& name) {
 
 double coverageAt(const CloudSettings& s, glm::dvec2 xz) { return CoverageField(s).at(xz); }
 
-double CoverageField::at(glm::dvec2 xz) const {
+double CoverageField::at(glm::dvec2 xz) const { return sample(xz).coverage; }
+
+CoverageSample CoverageField::sample(glm::dvec2 xz) const {
   const CloudSettings& s = s_;
   const lut::TileableNoise& noise = noise_;
   // Advected: the field moves with the wind (x east = +X, north = -Z).
@@ -64,7 +79,8 @@ double CoverageField::at(glm::dvec2 xz) const {
   const double v = 0.45 * groups + 0.55 * singles;
   // Threshold so that coverage 0 clears the sky and 1 fills it; the fBm is ~N(0.5, 0.1).
   const double threshold = 0.5 + 0.25 * (0.5 - s.coverage) * 2.0;
-  return smoothstep(threshold - 0.04, threshold + 0.06, v);
+  // The interior rises over 0.12 of the fBm above the threshold: about one standard deviation.
+  return {smoothstep(threshold - 0.04, threshold + 0.06, v), smoothstep(threshold, threshold + 0.12, v)};
 }
 
 Result<WeatherMap> decodeWeatherMap(const std::string& pngBase64, glm::dvec2 extent_m) {
@@ -177,7 +193,8 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
         const double dist = glm::length(rel);
         const double w = ringWeight(q, ring, cheb, dist);
         if (w <= 0.0) continue;
-        const double cov = field.at(cellCentre);
+        const CoverageSample cs = field.sample(cellCentre);
+        const double cov = cs.coverage;
         if (cov < 0.02) continue;
         // World cell index: the same world cell gets the same particles from any camera.
         const int64_t ix = int64_t(std::llround(cellCentre.x / c - 0.5)), iz = int64_t(std::llround(cellCentre.y / c - 0.5));
@@ -185,13 +202,14 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
           const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
           const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
           const double h5 = unit(mix(key + 5));
-          // Upper layers are smaller and present only where the coverage is high (towers).
+          // Upper layers are smaller and present only inside a cloud (towers).
           const double layerCov = cov - 0.35 * layer;
           if (layerCov <= 0.02) continue;
-          const double size = 0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0));
-          const double rh = c * (0.55 + 0.25 * h1) * size * (1.0 - 0.2 * layer);
+          if (layer > 0 && cs.interior < kUpperLayerInterior * layer) continue;
+          const double size = (kEdgeSize + (1.0 - kEdgeSize) * cs.interior) * (0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0)));
+          const double rh = c * (0.55 + 0.35 * h1) * size * (1.0 - 0.2 * layer) * kRadiusScale;
           const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
-          const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (0.5 * c);
+          const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (kJitter * c);
           const glm::dvec2 xz = cellCentre + jitter;
           // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
           // at the base altitude; upper layers sit on it.
@@ -209,7 +227,8 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
           const glm::dvec3 az = glm::cross(ax, up);
           lut::gpu::CloudParticle p{};
           const glm::dvec3 relCentre = worldCentre - cam;
-          p.centre_m = glm::vec4(glm::vec3(relCentre), float(kSigmaBase_per_m * s.density * w));
+          const double sigma_per_m = kSigmaBase_per_m * s.density * w * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
+          p.centre_m = glm::vec4(glm::vec3(relCentre), float(sigma_per_m));
           p.axisX = glm::vec4(glm::vec3(ax), float(rh));
           p.axisY = glm::vec4(glm::vec3(up), float(rv));
           p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
@@ -270,47 +289,64 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     std::sort(t.begin(), t.end(), [&](uint32_t a, uint32_t b) {
       return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b;
     });
-  std::vector<double> occlusion(n, 1.0);
-  for (size_t i = 0; i < n; ++i) {
+  // The optical depth that the ray from particle i's centre along +l (towards the sun) or -l
+  // (away from it) cuts through the other particles of its tile: the chords of their ellipsoids
+  // times their extinction and mean chord density. The whole list is walked: the diffuse light
+  // (lib/diffusion.glsl) still changes where the direct light is long gone.
+  auto columnDepth = [&](size_t i, bool towardsSun) {
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
     const auto& list = tiles[size_t(b) * nu + a];
-    double t = 1.0;
-    // Walk towards the sun: the occluders are the particles further along l.
-    auto it = std::upper_bound(list.begin(), list.end(), uint32_t(i), [&](uint32_t x, uint32_t y) {
+    const glm::dvec3 d = towardsSun ? l : -l;
+    // The occluders towards the sun are further along l in the list, those away before i.
+    const auto at = std::lower_bound(list.begin(), list.end(), uint32_t(i), [&](uint32_t x, uint32_t y) {
       return info[x].depth != info[y].depth ? info[x].depth < info[y].depth : x < y;
     });
-    for (; it != list.end() && t > kOcclusionThreshold; ++it) {
-      const auto& o = particles[*it];
-      // The ray centre_i + s l through ellipsoid o, in o's unit-sphere frame.
-      const glm::dvec3 rel = info[i].c - info[*it].c;
+    double tau = 0.0;
+    auto chord = [&](uint32_t j) {
+      if (j == i) return;
+      const auto& o = particles[j];
+      // The ray centre_i + s d through ellipsoid o, in o's unit-sphere frame.
+      const glm::dvec3 rel = info[i].c - info[j].c;
       const glm::dvec3 ax(glm::vec3(o.axisX)), ay(glm::vec3(o.axisY)), az(glm::vec3(o.axisZ));
       const glm::dvec3 q(glm::dot(rel, ax) / o.axisX.w, glm::dot(rel, ay) / o.axisY.w, glm::dot(rel, az) / o.axisZ.w);
-      const glm::dvec3 dq(glm::dot(l, ax) / o.axisX.w, glm::dot(l, ay) / o.axisY.w, glm::dot(l, az) / o.axisZ.w);
+      const glm::dvec3 dq(glm::dot(d, ax) / o.axisX.w, glm::dot(d, ay) / o.axisY.w, glm::dot(d, az) / o.axisZ.w);
       const double qa = glm::dot(dq, dq), qb = glm::dot(q, dq), qc = glm::dot(q, q) - 1.0;
       const double disc = qb * qb - qa * qc;
-      if (disc <= 0.0) continue;
+      if (disc <= 0.0) return;
       const double s0 = std::max((-qb - std::sqrt(disc)) / qa, 0.0), s1 = (-qb + std::sqrt(disc)) / qa;
-      if (s1 <= s0) continue;
-      t *= std::exp(-double(o.centre_m.w) * kMeanChordDensity * (s1 - s0));
+      if (s1 <= s0) return;
+      tau += double(o.centre_m.w) * kMeanChordDensity * (s1 - s0);
+    };
+    if (towardsSun) {
+      for (auto it = at; it != list.end(); ++it) chord(*it);
+    } else {
+      for (auto it = list.begin(); it != at; ++it) chord(*it);
     }
-    occlusion[i] = t;
+    return tau;
+  };
+  std::vector<double> toward(n, 0.0), away(n, 0.0);
+  for (size_t i = 0; i < n; ++i) {
+    toward[i] = columnDepth(i, true);
+    away[i] = columnDepth(i, false);
   }
   // Smoothing over neighbours in the same tile, weighted by extinction x volume: soft shadow
   // edges instead of per-particle steps.
   for (size_t i = 0; i < n; ++i) {
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
-    double sum = occlusion[i] * 2.0, weight = 2.0;
+    double sum = toward[i] * 2.0, sumAway = away[i] * 2.0, weight = 2.0;
     for (uint32_t j : tiles[size_t(b) * nu + a]) {
       if (j == i) continue;
       const double d = glm::length(info[j].c - info[i].c);
       if (d > 1.5 * (info[i].radius + info[j].radius)) continue;
       const double w = particles[j].centre_m.w / (particles[i].centre_m.w + 1e-9) * std::exp(-d / (info[i].radius + 1e-9));
-      sum += occlusion[j] * w;
+      sum += toward[j] * w;
+      sumAway += away[j] * w;
       weight += w;
     }
-    particles[i].extra.z = float(sum / weight);
+    particles[i].extra.z = float(std::exp(-sum / weight));
+    particles[i].extra.w = float(sumAway / weight);
   }
 }
 

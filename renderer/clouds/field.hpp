@@ -37,12 +37,13 @@ struct WeatherMap {
 // coverage 0..1). Errors say what is wrong with the image.
 Result<WeatherMap> decodeWeatherMap(const std::string& pngBase64, glm::dvec2 extent_m);
 
-// Base extinction of cloud particles: with radii of 100-600 m, optical radii 1-20, the range
-// of the scattering LUT's levels (cumulus: ~0.02-0.1 per m). At the low end on purpose: each
-// particle is shaded as an isolated sphere, whose self-shadowing (dark centre, bright rim seen
-// from below) grows with its optical radius and at 0.03 per m read as rings on every particle;
-// the cloud-scale contrast comes from the occlusion walk over the particles instead.
-inline constexpr double kSigmaBase_per_m = 0.02;
+// Base extinction of cloud particles (the core of a cloud; its fringe has kEdgeDensity of it in
+// field.cpp): times the reference particle's mean chord density 0.45, 0.045 per m, the low end
+// of cumulus (~0.05-0.1 per m for 0.5 g/m^3 of liquid water in 10 um droplets), so that a cloud
+// one or two particles deep has an optical depth of 20-60 along the sun. Lower values were
+// tried while each particle was shaded as an isolated sphere, whose self-shadowing read as rings;
+// that is now the cloud's (the multiple-scattering LUT's disc mean, lib/diffusion.glsl).
+inline constexpr double kSigmaBase_per_m = 0.1;
 
 struct CloudSettings {
   double coverage = 0.5;           // 0..1: fraction of the sky the coverage field lets through
@@ -63,12 +64,17 @@ struct CloudSettings {
 double coverageAt(const CloudSettings& s, glm::dvec2 xz_m);
 // The same field with its noise tables built once: coverageAt() builds them per call, which
 // dominated the CPU cost of a frame's thousands of lookups.
+struct CoverageSample {
+  double coverage;  // 0..1, as coverageAt
+  double interior;  // 0 at a cloud's edge rising to 1 inside it (how far above the threshold)
+};
 class CoverageField {
  public:
   // Keeps a reference to `s` (copying would copy a weather map): `s` must outlive the field.
   explicit CoverageField(const CloudSettings& s) : s_(s), noise_(s.seed) {}
   explicit CoverageField(CloudSettings&&) = delete;
   double at(glm::dvec2 xz_m) const;
+  CoverageSample sample(glm::dvec2 xz_m) const;
 
  private:
   const CloudSettings& s_;
@@ -96,16 +102,19 @@ inline constexpr double kFlatFill = 0.5;
 std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cameraPosition_m);
 
 // Light occlusion (Yusov 2014, section 5.2, here on the CPU): particles are binned in an
-// orthographic light-space grid of tiles; each particle walks the particles of its tile that lie
-// towards the sun, multiplying the transmittance of the chord that the ray from its centre to
-// the sun cuts through each of them, and stops below `kOcclusionThreshold`. The result, smoothed
-// over neighbouring particles weighted by their extinction, is stored in extra.z (the fraction of
-// sunlight reaching the particle). `toSun` is the unit direction towards the sun.
+// orthographic light-space grid of tiles; from each particle's centre a ray towards the sun and
+// one away from it cross the other particles of its tile, adding up the optical depth of the
+// chords they cut. Both, smoothed over neighbouring particles weighted by their extinction (in
+// optical depth, so that a deep column stays deep), are stored: extra.z = exp(-depth towards the
+// sun), the fraction of direct sunlight reaching the particle; extra.w = depth away from the sun
+// (lib/diffusion.glsl uses both). `toSun` is the unit direction towards the sun.
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m);
-inline constexpr double kOcclusionThreshold = 0.01;
 // Mean density of the reference particle along a chord (its metaball kernel times noise),
 // used for the occluders' optical depth.
 inline constexpr double kMeanChordDensity = 0.45;
+// The asymmetry g with which light diffuses between particles (lib/diffusion.glsl): that of the
+// droplets of cumulus in visible light, about 0.85 (Hansen & Travis 1974, water clouds).
+inline constexpr double kDiffusionAsymmetry = 0.85;
 
 // The fade weight of a particle of ring `ring` whose centre is at horizontal camera-relative
 // Chebyshev distance d_m: 1 inside the ring's own band, ramping against the neighbouring rings

@@ -192,6 +192,7 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
   cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
+  cf.diffusion = glm::vec4(float(clouds::kDiffusionAsymmetry), float(clouds::kMeanChordDensity), 0.0f, 0.0f);
   const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
   const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
   CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));

@@ -1,6 +1,7 @@
 // Declarations of the cloud particle pass: the reference-particle LUTs, the particles, the
 // per-frame parameters and the atmosphere (for sunlight, skylight and aerial perspective).
 #include "lut/common.glsl"
+#include "lib/diffusion.glsl"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
 

@@ -1,7 +1,8 @@
 // One particle at one pixel, shared by the particle fragment shaders: the view ray against the
 // ellipsoid (cut flat at the cloud base), optical depth from the reference particle's LUT,
-// single scattering (LUT x phase) plus multiple scattering (LUT) in sunlight, an ambient
-// skylight term, then the air in front. Needs clouds/common.glsl.
+// single scattering (LUT x phase) plus multiple scattering (LUT) in the sunlight that reaches
+// the particle, the light diffusing to it through the rest of its cloud (lib/diffusion.glsl),
+// an ambient skylight term, then the air in front. Needs clouds/common.glsl.
 
 // Flat per-particle inputs (the vertex shader evaluates them once per particle).
 struct ParticleLight {
@@ -9,6 +10,7 @@ struct ParticleLight {
   Vec3 ambient;              // isotropic ambient radiance
   Vec3 aerialTransmittance;  // of the air between the camera and the particle
   Vec3 aerialInscatter;
+  Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
 };
 
 // Distance from the camera along dir to the ground (seen from above the layer, near the
@@ -71,19 +73,33 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     f.tau = sigma * density * (t1 - t0);
     Real opacity = 1.0 - exp(-f.tau);
     // Scattering: the homogeneous-sphere LUTs at the particle's optical radius.
-    Vec3 sunLocal = normalize(Vec3(dot(cloudFrame.toSun.xyz, p.axisX.xyz) / p.axisX.w,
-                                   dot(cloudFrame.toSun.xyz, p.axisY.xyz) / p.axisY.w,
-                                   dot(cloudFrame.toSun.xyz, p.axisZ.xyz) / p.axisZ.w));
+    Vec3 sunQ = Vec3(dot(cloudFrame.toSun.xyz, p.axisX.xyz) / p.axisX.w, dot(cloudFrame.toSun.xyz, p.axisY.xyz) / p.axisY.w,
+                     dot(cloudFrame.toSun.xyz, p.axisZ.xyz) / p.axisZ.w);  // unit-sphere units per metre
+    Vec3 sunLocal = normalize(sunQ);
     Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
     Real level = scatLevel(sigma * max(density, 0.05) * meanRadius, cloudFrame.lut.x);
     Vec2 s = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
     Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
-    // Sunlight: single scattering is shadowed by the occluders between the particle and the sun;
-    // multiple scattering sees occlusion^(1/4): light that scattered on its way diffuses around
-    // and through the occluders, which the per-particle LUT cannot know (heuristic; without it a
-    // particle under another is black).
+    // Sunlight: the direct beam, shadowed by the occluders between the particle and the sun
+    // (occlusion), scattered once (LUT x phase, per pixel: forward-scattering rims and silver
+    // linings) and many times inside the particle. The multiple-scattering LUT is used as its
+    // mean over the particle's disc per unit opacity, times this pixel's opacity (heuristic):
+    // per ray it is the pattern of an isolated sphere, dark in the middle where the particle
+    // shadows itself, which on every particle of a cloud read as rings; in a cloud that
+    // self-shadowing is the cloud's, and the diffusion term below carries it.
     Real occlusion = light.sun.a;
-    Vec3 radiance = light.sun.rgb * (s.x * phase * occlusion + s.y * sqrt(sqrt(occlusion)));
+    Real multiple = light.multiplePerOpacity * opacity;
+    // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
+    // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
+    // own optical depth towards and away from the sun from there (its mean chord density), the
+    // other particles' from the light-occlusion walk (extra.z, extra.w).
+    Real tPoint = t0 + min(0.5 * (t1 - t0), 1.0 / max(sigma * density, 1e-6));
+    Vec2 selfPath_m = distancesToUnitSphere(q + dq * tPoint, sunQ);
+    Real selfSigma = sigma * cloudFrame.diffusion.y;
+    Vec2 fluxes = cloudDiffuseFluxes(-log(max(occlusion, 1e-30)), selfSigma * selfPath_m.x, selfSigma * selfPath_m.y,
+                                     p.extra.w, occlusion, cloudFrame.diffusion.x);
+    Real diffuse = diffuseRadianceTowards(fluxes, dir, cloudFrame.toSun.xyz) * opacity;
+    Vec3 radiance = light.sun.rgb * ((s.x * phase + multiple) * occlusion + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
     // field of radiance L sends L back (heuristic scale in lut.y).
     radiance += light.ambient * (cloudFrame.lut.y * opacity);

@@ -17,10 +17,10 @@
 // over where the particles fade out (cloudFrame.flatFade) and goes on to the horizon: a
 // spherical shell at the layer's middle altitude whose optical depth is the coverage there (a
 // world-aligned, prefiltered coverage texture) x the fill fraction x a cloud's vertical optical
-// thickness tau, over the slant. Its light is a two-stream slab: of the sunlight and skylight E
-// reaching a cloud, a thick conservative slab reflects (1 - T) and transmits
-// T = 1 / (1 + 0.75 (1 - g) tau) (g = 0.85, cloud droplets), each spread as L = E x fraction / pi,
-// seen from above or below. The air in front attenuates it by the transmittance along the ray
+// thickness tau, over the slant. Its light is a two-stream slab (lib/diffusion.glsl, the one the
+// particles' diffusion uses): of the sunlight and skylight E reaching a cloud, a conservative
+// slab reflects (1 - T) and transmits T, each spread as L = E x fraction / pi, seen from above or
+// below. The air in front attenuates it by the transmittance along the ray
 // and, beyond the aerial-perspective volume's range, fills in towards the sky's own radiance in
 // that direction (in-scatter ~ (1 - T) L_sky, the "haze is the sky's colour" approximation),
 // which is how distant clouds fade into the horizon haze. With k = fade x opacity x air, the
@@ -56,6 +56,7 @@ Vec3 fetchIrradiance(IVec2 p) { return imageLoad(irradianceLut, p).rgb; }
 #define ATMO_HAS_TRANSMITTANCE
 #define ATMO_HAS_IRRADIANCE
 #include "lib/atmosphere.glsl"
+#include "lib/diffusion.glsl"
 layout(push_constant) uniform Push { uint hasDepth; } push;  // 0: plain alpha blending keeps no cloud depth
 
 // The share of the sunlight at camera-relative point x that the clouds take away.
@@ -70,8 +71,6 @@ Real shadowAt(Vec3 x) {
   if (w_km >= s.z) return 0.0;
   return blocked * (s.z - w_km) / max(s.z - s.y, 1e-3);
 }
-
-const Real kFlatAsymmetry = 0.85;
 
 struct FlatLayer {
   Vec3 k;         // fade x opacity x air transmittance
@@ -106,7 +105,7 @@ FlatLayer flatLayerAlong(Vec3 dir, Real ground) {
   PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
   Vec3 irradiance = atmosphere.solarIrradiance * light.sunTransmittance * max(dot(up, cloudFrame.toSun.xyz), 0.0) +
                     light.skyIrradiance;
-  Real transmitted = 1.0 / (1.0 + 0.75 * (1.0 - kFlatAsymmetry) * tauCloud);
+  Real transmitted = 1.0 - diffuseFluxes(0.0, tauCloud, cloudFrame.diffusion.x).y;
   Real fromAbove = dot(up, dir) < 0.0 ? 1.0 : 0.0;
   FlatLayer l;
   l.radiance = irradiance * (mix(transmitted, 1.0 - transmitted, fromAbove) / ATMO_PI);

@@ -20,7 +20,7 @@ struct CloudParticle {
   Vec4 axisX;     // xyz unit; w = radius in m
   Vec4 axisY;     // xyz unit, the local vertical; w = radius in m
   Vec4 axisZ;     // xyz unit; w = radius in m
-  Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z = sunlight fraction after occlusion, w unused
+  Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z = sunlight fraction after occlusion, w = optical depth of the other particles away from the sun (the test medium: its source)
 };
 
 // The light reaching one particle and the air in front of it, evaluated once per particle
@@ -30,6 +30,7 @@ struct CloudParticleLight {
   Vec4 ambient;              // rgb: isotropic ambient radiance
   Vec4 aerialTransmittance;  // rgb: of the air between the camera and the particle
   Vec4 aerialInscatter;      // rgb
+  Vec4 scattering;           // x: the multiple-scattering LUT over the disc the camera sees, per unit opacity
 };
 
 // Per-frame inputs of the cloud particle pass.
@@ -50,4 +51,6 @@ struct CloudFrameParams {
   Vec4 shadowAxisU;    // xyz unit, orthogonal to the sun; w = u of the map's corner (m, camera-relative)
   Vec4 shadowAxisV;    // xyz unit; w = v of the corner
   Vec4 shafts;         // x = texel size (m), y = texels per side, z = 1: on, w = strength
+  // Light diffusing between the particles (lib/diffusion.glsl).
+  Vec4 diffusion;      // x = asymmetry g it is scaled with, y = mean chord density of a particle
 };

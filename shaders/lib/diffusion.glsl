@@ -1,0 +1,66 @@
+// Light diffusing through a cloud, between its particles: the two-stream (Eddington) solution
+// for a conservative layer (no absorption) lit by a beam, in similarity-scaled optical depth
+// (1 - g) tau, so that a forward-peaked phase function of asymmetry g diffuses like an isotropic
+// one with 1 - g of the extinction. Shared by the GPU and the CPU (see shared/prelude.h).
+//
+// Each particle is shaded from the reference particle's tables as if alone in the sunlight that
+// reaches it; the cloud around it adds the light that has scattered in other particles. Along
+// the sun's direction through the point a pixel sees, the column of cloud is taken as a slab:
+// tauToward of it between the point and the sun, tauAway beyond. With a = b (1 - g), the slab
+// transmits T = 1 / (1 + a (tauToward + tauAway)), and at the point the diffuse fluxes per unit
+// flux of the beam arriving at the slab are
+//   away from the sun:  T (1 + a tauAway), less the direct beam exp(-tauToward),
+//   back towards it:    T a tauAway,
+// so the slab reflects R = 1 - T at its lit side and transmits T at the other
+// (Diffusion.* in tests/clouds_test.cpp: both ends, and a Monte Carlo slab).
+//
+// b is 3/4 in the Eddington approximation for light arriving diffuse; a beam goes about one
+// transport mean free path into the slab before it diffuses, and Monte Carlo slabs lit by a
+// beam at normal incidence with g = 0.85 (optical depth 5-60, Diffusion.SlabMatchesMonteCarlo)
+// are fitted by b = 0.52 to within 0.04 in R and T, where 3/4 misses T by up to 0.12.
+
+const Real DIFFUSION_PI = 3.14159265358979323846;
+const Real DIFFUSION_B = 0.52;
+
+// (away, back): the diffuse fluxes without the direct beam, per unit flux of the beam arriving
+// at the slab; g is the asymmetry of the medium's phase function.
+CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
+  Real a = DIFFUSION_B * (1.0 - g);
+  Real t = 1.0 / (1.0 + a * (tauToward + tauAway));
+  Vec2 r;
+  r.x = max(t * (1.0 + a * tauAway) - exp(-tauToward), 0.0);
+  r.y = t * a * tauAway;
+  return r;
+}
+
+// The light a point of a particle gets from the rest of its cloud: the slab of the whole column
+// through the point (the other particles' tauOthersToward and tauOthersAway, the particle's own
+// tauSelfToward and tauSelfAway on either side of the point) less what the particle alone would
+// diffuse in the part `occlusion` of the beam that reaches it, which its own tables already
+// give. Zero for a particle with no other in its column.
+CUMULUS_FN Vec2 cloudDiffuseFluxes(Real tauOthersToward, Real tauSelfToward, Real tauSelfAway, Real tauOthersAway,
+                                   Real occlusion, Real g) {
+  Vec2 withCloud = diffuseFluxes(tauOthersToward + tauSelfToward, tauSelfAway + tauOthersAway, g);
+  Vec2 alone = diffuseFluxes(tauSelfToward, tauSelfAway, g) * occlusion;
+  return max(withCloud - alone, Vec2(0.0));
+}
+
+// The diffuse radiance that reaches a viewer looking along unit `viewDir` (from the viewer into
+// the cloud), per unit beam flux: each stream as a Lambertian (flux / pi) hemisphere, crossfaded
+// by the angle to the sun (`toSun`, unit) so that looking towards the sun sees the stream
+// travelling away from it, and looking away from the sun the stream coming back.
+CUMULUS_FN Real diffuseRadianceTowards(Vec2 fluxes, Vec3 viewDir, Vec3 toSun) {
+  Real w = 0.5 + 0.5 * dot(viewDir, toSun);
+  return (fluxes.x * w + fluxes.y * (1.0 - w)) / DIFFUSION_PI;
+}
+
+// Distances from a point `p` inside the unit sphere to its surface along +d (x) and -d (y), in
+// units of 1 / |d| (metres when d is a world direction in unit-sphere units per metre).
+CUMULUS_FN Vec2 distancesToUnitSphere(Vec3 p, Vec3 d) {
+  Real a = dot(d, d), b = dot(p, d), c = min(dot(p, p) - 1.0, 0.0);
+  Real root = sqrt(max(b * b - a * c, 0.0));
+  Vec2 r;
+  r.x = max((root - b) / a, 0.0);
+  r.y = max((root + b) / a, 0.0);
+  return r;
+}
