@@ -4,6 +4,7 @@
 // Each scene also has physical checks that hold whatever the golden says.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -442,6 +443,23 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
     }
   EXPECT_GT(brighter, kWidth * kHeight / 20) << "sunlit cloud sides and tops brighter than the sky";
   EXPECT_GT(darker, kWidth * kHeight / 200) << "shaded bases darker than the sky";
+}
+
+TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
+  // Thick cumulus tops reflect most of the sunlight (a two-stream slab of optical depth 20-60
+  // reflects 0.6-0.8), the ground seen between them much less through the haze. Seen from above,
+  // the brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGaps times
+  // its darkest 5 % (gaps). Measured 3.6; shading each particle as an isolated sphere, without
+  // the light diffusing through the cloud, gave 1.8.
+  constexpr double kTopsOverGaps = 2.5;
+  const image::FloatImage img = render(loadScene("clouds_above"));
+  ASSERT_FALSE(img.empty());
+  std::vector<double> lum;
+  for (int y = kHeight / 2; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) lum.push_back(luminance(at(img, x, y)));
+  std::sort(lum.begin(), lum.end());
+  const double gaps = lum[lum.size() / 20], tops = lum[lum.size() - 1 - lum.size() / 20];
+  EXPECT_GT(tops, kTopsOverGaps * gaps) << "tops " << tops << ", gaps " << gaps;
 }
 
 TEST(GoldenClouds, CumulusLayer) {
