@@ -50,7 +50,7 @@ lut::gpu::CloudParticle toGpu(const Ellipsoid& e) {
   p.axisX = glm::vec4(glm::vec3(e.axes[0]), float(e.radii_m.x));
   p.axisY = glm::vec4(glm::vec3(e.axes[1]), float(e.radii_m.y));
   p.axisZ = glm::vec4(glm::vec3(e.axes[2]), float(e.radii_m.z));
-  p.extra = glm::vec4(0.0f, -2.0f, 1.0f, float(e.source));  // cut below the ellipsoid: none
+  p.extra = glm::vec4(0.0f, -2.0f, 0.0f, float(e.source));  // cut below the ellipsoid: none; nothing towards the sun
   return p;
 }
 

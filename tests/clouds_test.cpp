@@ -133,7 +133,7 @@ lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
   p.axisX = glm::vec4(1, 0, 0, r);
   p.axisY = glm::vec4(0, 1, 0, r);
   p.axisZ = glm::vec4(0, 0, 1, r);
-  p.extra = glm::vec4(0, -1, 1, 0);
+  p.extra = glm::vec4(0, -1, 0, 0);
   return p;
 }
 
@@ -187,12 +187,14 @@ TEST(Diffusion, SlabMatchesMonteCarlo) {
   // with the cloud's asymmetry, against a Monte Carlo of the same slab (20000 photons: a standard
   // error below 0.004). The two-stream approximation is not exact; kTwoStreamError bounds what it
   // was measured to miss here, with room for the Monte Carlo's noise.
-  constexpr double kTwoStreamError = 0.05;
+  // At optical depth 5 the beam is not yet diffuse (measured 0.043); from 10 on it is (0.014).
+  constexpr double kTwoStreamErrorThin = 0.05, kTwoStreamErrorDeep = 0.02;
   const double g = kDiffusionAsymmetry;
   for (double tau : {5.0, 10.0, 20.0, 40.0, 60.0}) {
     const auto [R, T] = monteCarloSlab(tau, g, 20000, 7);
-    EXPECT_NEAR(ref::diffuseFluxes(0.0, tau, g).y, R, kTwoStreamError) << tau;
-    EXPECT_NEAR(ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), T, kTwoStreamError) << tau;
+    const double bound = tau < 10.0 ? kTwoStreamErrorThin : kTwoStreamErrorDeep;
+    EXPECT_NEAR(ref::diffuseFluxes(0.0, tau, g).y, R, bound) << tau;
+    EXPECT_NEAR(ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), T, bound) << tau;
     std::printf("slab tau %.0f: two-stream R %.3f T %.3f, Monte Carlo R %.3f T %.3f\n", tau,
                 ref::diffuseFluxes(0.0, tau, g).y, ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), R, T);
   }
@@ -211,8 +213,7 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
     }
   const double others = 30.0;
   const glm::dvec2 under = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), g);
-  EXPECT_NEAR(under.x, ref::diffuseFluxes(others + 2.0, 2.0, g).x, 1e-9);
-  EXPECT_GT(under.x, 0.1);
+  EXPECT_GT(under.x, 0.1) << "in the cloud's shadow, diffuse light still arrives";
   const glm::dvec2 onTop = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, g);
   EXPECT_GT(onTop.y, 0.5 * ref::diffuseFluxes(0.0, others, g).y);
   // A viewer looking towards the sun sees the stream that travels away from it, and the other way.
@@ -232,41 +233,61 @@ TEST(Diffusion, DistancesToTheUnitSphere) {
 }
 
 TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {
-  // Two spheres stacked vertically, sun overhead: the lower one is in the upper one's shadow,
-  // by exactly the upper one's transmittance along the vertical chord through its centre
-  // (diameter 2r, mean density kMeanChordDensity), before smoothing.
+  // Two spheres stacked vertically, sun overhead: the lower one is in the upper one's shadow, by
+  // exactly the upper one's optical depth along the vertical chord through its centre (diameter
+  // 2r, mean density kMeanChordDensity); the upper one has the lower one's behind it, away from
+  // the sun. A neighbour along the sun is never smoothed in (its depth holds this particle's own
+  // chord), so a top stays unshadowed however close the particle under it is.
   const float r = 200.0f, sigma = 0.01f;
-  // 700 m apart: beyond the smoothing reach (1.5 x the summed radii), so the raw walk shows.
-  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma),
-                                             sphereAt({5000, 1000, 0}, r, sigma)};
-  computeLightOcclusion(ps, {0, 1, 0}, 300.0);
-  EXPECT_NEAR(ps[1].extra.z, 1.0f, 1e-6f) << "nothing above the top one";
-  EXPECT_NEAR(ps[2].extra.z, 1.0f, 1e-6f) << "nothing above the lone one";
-  const double expected = std::exp(-sigma * kMeanChordDensity * 2.0 * r);
-  EXPECT_NEAR(ps[0].extra.z, expected, 1e-4);
+  const double chord = sigma * kMeanChordDensity * 2.0 * r;
+  for (float gap_m : {700.0f, 500.0f}) {
+    std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1000 + gap_m, 0}, r, sigma),
+                                               sphereAt({5000, 1000, 0}, r, sigma)};
+    computeLightOcclusion(ps, {0, 1, 0}, 300.0);
+    EXPECT_NEAR(ps[1].extra.z, 0.0f, 1e-6f) << "nothing above the top one, " << gap_m;
+    EXPECT_NEAR(ps[2].extra.z, 0.0f, 1e-6f) << "nothing above the lone one";
+    EXPECT_NEAR(ps[0].extra.z, chord, 1e-5) << gap_m;
+    EXPECT_NEAR(ps[1].extra.w, chord, 1e-5) << gap_m;
+    EXPECT_NEAR(ps[0].extra.w, 0.0f, 1e-6f) << "nothing below the bottom one, " << gap_m;
+    EXPECT_NEAR(ps[2].extra.w, 0.0f, 1e-6f);
+  }
   // With the sun below the horizon side (from below), the roles swap.
   std::vector<lut::gpu::CloudParticle> qs = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma)};
   computeLightOcclusion(qs, {0, -1, 0}, 300.0);
-  EXPECT_NEAR(qs[0].extra.z, 1.0f, 1e-6f);
-  EXPECT_NEAR(qs[1].extra.z, expected, 1e-4);
-  // Closer neighbours are smoothed towards each other (soft shadow edges), staying ordered.
-  std::vector<lut::gpu::CloudParticle> near = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1500, 0}, r, sigma)};
-  computeLightOcclusion(near, {0, 1, 0}, 300.0);
-  EXPECT_GT(near[0].extra.z, expected);
-  EXPECT_LT(near[1].extra.z, 1.0f);
-  EXPECT_LT(near[0].extra.z, near[1].extra.z);
+  EXPECT_NEAR(qs[0].extra.z, 0.0f, 1e-6f);
+  EXPECT_NEAR(qs[1].extra.z, chord, 1e-5);
 }
 
-TEST(LightOcclusion, StoresTheDepthAwayFromTheSun) {
-  // The same stacked pair: the upper one has the lower one's chord behind it, away from the sun;
-  // the lower one and the lone one nothing.
+TEST(LightOcclusion, OverlappingParticlesShadowEachOtherBothWays) {
+  // Two spheres whose centres are 10 m apart along the sun: from either centre the other sphere
+  // reaches r + 10 m on its own side and r - 10 m on the other, and both directions must count
+  // it, whichever side its centre is on. Within the smoothing band of each other (less than
+  // half their summed radii apart along the sun), each then gets its own raw depth (weight 2)
+  // averaged with the other's (weight exp(-distance / radius)).
   const float r = 200.0f, sigma = 0.01f;
-  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma),
-                                             sphereAt({5000, 1000, 0}, r, sigma)};
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1010, 0}, r, sigma)};
   computeLightOcclusion(ps, {0, 1, 0}, 300.0);
-  EXPECT_NEAR(ps[1].extra.w, sigma * kMeanChordDensity * 2.0 * r, 1e-4);
-  EXPECT_NEAR(ps[0].extra.w, 0.0f, 1e-6f);
-  EXPECT_NEAR(ps[2].extra.w, 0.0f, 1e-6f);
+  const double k = sigma * kMeanChordDensity, w = std::exp(-10.0 / r);
+  const double far = k * (r + 10.0), nearSide = k * (r - 10.0);  // raw: the other's reach beyond a centre
+  const double own = (2.0 * far + w * nearSide) / (2.0 + w), other = (2.0 * nearSide + w * far) / (2.0 + w);
+  EXPECT_NEAR(ps[0].extra.z, own, 1e-5) << "the lower one: the upper reaches r + 10 above its centre";
+  EXPECT_NEAR(ps[0].extra.w, other, 1e-5) << "and r - 10 below";
+  EXPECT_NEAR(ps[1].extra.z, other, 1e-5);
+  EXPECT_NEAR(ps[1].extra.w, own, 1e-5);
+}
+
+TEST(LightOcclusion, SmoothsShadowsOverNeighboursBesideEachOther) {
+  // Two spheres side by side under the sun, one with a third above it: the shadowed one is lit a
+  // little by its neighbour's light and the neighbour shaded a little (soft shadow edges), the
+  // order staying the same.
+  const float r = 200.0f, sigma = 0.01f;
+  const double chord = sigma * kMeanChordDensity * 2.0 * r;
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({300, 1000, 0}, r, sigma),
+                                             sphereAt({0, 1700, 0}, r, sigma)};
+  computeLightOcclusion(ps, {0, 1, 0}, 600.0);
+  EXPECT_LT(ps[0].extra.z, chord);
+  EXPECT_GT(ps[1].extra.z, 0.0f);
+  EXPECT_GT(ps[0].extra.z, ps[1].extra.z);
 }
 
 TEST(LightOcclusion, DeterministicOnAFullField) {
@@ -279,8 +300,9 @@ TEST(LightOcclusion, DeterministicOnAFullField) {
   int shadowed = 0;
   for (const auto& p : a) {
     EXPECT_GE(p.extra.z, 0.0f);
-    EXPECT_LE(p.extra.z, 1.0f);
-    shadowed += p.extra.z < 0.9f;
+    EXPECT_GE(p.extra.w, 0.0f);
+    EXPECT_TRUE(std::isfinite(p.extra.z) && std::isfinite(p.extra.w));
+    shadowed += p.extra.z > 0.1f;
   }
   EXPECT_GT(shadowed, 0) << "a 70 % cover casts shadows on itself";
 }

@@ -232,7 +232,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
           p.axisX = glm::vec4(glm::vec3(ax), float(rh));
           p.axisY = glm::vec4(glm::vec3(up), float(rv));
           p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
-          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 1.0f, 0.0f);  // unoccluded until computeLightOcclusion
+          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
           items.push_back({p, glm::length(relCentre), key});
         }
       }
@@ -291,37 +291,29 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     });
   // The optical depth that the ray from particle i's centre along +l (towards the sun) or -l
   // (away from it) cuts through the other particles of its tile: the chords of their ellipsoids
-  // times their extinction and mean chord density. The whole list is walked: the diffuse light
-  // (lib/diffusion.glsl) still changes where the direct light is long gone.
+  // beyond the centre, times their extinction and mean chord density. Every particle of the list
+  // is tried in both directions (one whose centre lies just behind i may still reach ahead of it),
+  // and the whole list is walked: the diffuse light (lib/diffusion.glsl) still changes where the
+  // direct light is long gone.
   auto columnDepth = [&](size_t i, bool towardsSun) {
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
-    const auto& list = tiles[size_t(b) * nu + a];
     const glm::dvec3 d = towardsSun ? l : -l;
-    // The occluders towards the sun are further along l in the list, those away before i.
-    const auto at = std::lower_bound(list.begin(), list.end(), uint32_t(i), [&](uint32_t x, uint32_t y) {
-      return info[x].depth != info[y].depth ? info[x].depth < info[y].depth : x < y;
-    });
     double tau = 0.0;
-    auto chord = [&](uint32_t j) {
-      if (j == i) return;
+    for (uint32_t j : tiles[size_t(b) * nu + a]) {
+      if (j == i) continue;
       const auto& o = particles[j];
-      // The ray centre_i + s d through ellipsoid o, in o's unit-sphere frame.
+      // The ray centre_i + s d (s >= 0) through ellipsoid o, in o's unit-sphere frame.
       const glm::dvec3 rel = info[i].c - info[j].c;
       const glm::dvec3 ax(glm::vec3(o.axisX)), ay(glm::vec3(o.axisY)), az(glm::vec3(o.axisZ));
       const glm::dvec3 q(glm::dot(rel, ax) / o.axisX.w, glm::dot(rel, ay) / o.axisY.w, glm::dot(rel, az) / o.axisZ.w);
       const glm::dvec3 dq(glm::dot(d, ax) / o.axisX.w, glm::dot(d, ay) / o.axisY.w, glm::dot(d, az) / o.axisZ.w);
       const double qa = glm::dot(dq, dq), qb = glm::dot(q, dq), qc = glm::dot(q, q) - 1.0;
       const double disc = qb * qb - qa * qc;
-      if (disc <= 0.0) return;
+      if (disc <= 0.0) continue;
       const double s0 = std::max((-qb - std::sqrt(disc)) / qa, 0.0), s1 = (-qb + std::sqrt(disc)) / qa;
-      if (s1 <= s0) return;
+      if (s1 <= s0) continue;
       tau += double(o.centre_m.w) * kMeanChordDensity * (s1 - s0);
-    };
-    if (towardsSun) {
-      for (auto it = at; it != list.end(); ++it) chord(*it);
-    } else {
-      for (auto it = list.begin(); it != at; ++it) chord(*it);
     }
     return tau;
   };
@@ -330,8 +322,11 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     toward[i] = columnDepth(i, true);
     away[i] = columnDepth(i, false);
   }
-  // Smoothing over neighbours in the same tile, weighted by extinction x volume: soft shadow
-  // edges instead of per-particle steps.
+  // Smoothing over the neighbours beside each particle (in the same tile, within 1.5 x their
+  // summed radii, and less than half of that apart along the sun), weighted by extinction and
+  // closeness: soft shadow edges instead of per-particle steps. In optical depth, so that a deep
+  // column stays deep; a neighbour above or below along the sun is left out, as its depth
+  // includes this particle's own chord (averaging it in would make the particle shadow itself).
   for (size_t i = 0; i < n; ++i) {
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
@@ -340,12 +335,13 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
       if (j == i) continue;
       const double d = glm::length(info[j].c - info[i].c);
       if (d > 1.5 * (info[i].radius + info[j].radius)) continue;
+      if (std::abs(info[j].depth - info[i].depth) > 0.5 * (info[i].radius + info[j].radius)) continue;
       const double w = particles[j].centre_m.w / (particles[i].centre_m.w + 1e-9) * std::exp(-d / (info[i].radius + 1e-9));
       sum += toward[j] * w;
       sumAway += away[j] * w;
       weight += w;
     }
-    particles[i].extra.z = float(std::exp(-sum / weight));
+    particles[i].extra.z = float(sum / weight);
     particles[i].extra.w = float(sumAway / weight);
   }
 }

@@ -105,8 +105,8 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
 // orthographic light-space grid of tiles; from each particle's centre a ray towards the sun and
 // one away from it cross the other particles of its tile, adding up the optical depth of the
 // chords they cut. Both, smoothed over neighbouring particles weighted by their extinction (in
-// optical depth, so that a deep column stays deep), are stored: extra.z = exp(-depth towards the
-// sun), the fraction of direct sunlight reaching the particle; extra.w = depth away from the sun
+// optical depth, so that a deep column stays deep), are stored: extra.z = depth towards the sun
+// (exp(-extra.z) of the direct sunlight reaches the particle), extra.w = depth away from it
 // (lib/diffusion.glsl uses both). `toSun` is the unit direction towards the sun.
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m);
 // Mean density of the reference particle along a chord (its metaball kernel times noise),

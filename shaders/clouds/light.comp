@@ -13,6 +13,8 @@ layout(push_constant) uniform Push { uint count; } push;
 // the LUT along rays through equal-area points of the disc (a golden-angle spiral; the outermost
 // kept 2 % inside the rim, where the LUT's entry angle clamps), summed, over their opacities
 // summed. clouds/shading.glsl explains why each pixel gets this mean and not its own ray's value.
+// The disc is the whole ellipsoid's: the flat base's cut is left out of the mean, and a camera
+// inside the particle takes it as seen from outside, in the direction of its centre.
 const int MS_DISC_SAMPLES = 12;
 const Real GOLDEN_ANGLE = 2.39996323;
 
@@ -52,7 +54,7 @@ void main() {
   Vec3 world = p.centre_m.xyz + frame.cameraPosition_m.xyz;
   PointLight light = lightAtPoint(atmosphere, world, cloudFrame.toSun.xyz);
   CloudParticleLight o;
-  o.sun = Vec4(atmosphere.solarIrradiance * light.sunTransmittance, p.extra.z);
+  o.sun = Vec4(atmosphere.solarIrradiance * light.sunTransmittance, exp(-p.extra.z));
   // Ambient light as an isotropic radiance: the sky above (its irradiance E_sky) and the lit
   // ground below (albedo x what reaches the ground), each hemisphere L = E / pi, averaged.
   Vec3 groundPoint = Vec3(world.x, 0.0, world.z);

@@ -92,12 +92,18 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
     // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
     // own optical depth towards and away from the sun from there (its mean chord density), the
-    // other particles' from the light-occlusion walk (extra.z, extra.w).
+    // other particles' from the light-occlusion walk (extra.z, extra.w). The particle's own path
+    // ends at its flat base where that comes first.
     Real tPoint = t0 + min(0.5 * (t1 - t0), 1.0 / max(sigma * density, 1e-6));
-    Vec2 selfPath_m = distancesToUnitSphere(q + dq * tPoint, sunQ);
+    Vec3 point = q + dq * tPoint;
+    Vec2 selfPath_m = distancesToUnitSphere(point, sunQ);
+    if (abs(sunQ.y) > 1e-12) {
+      Real toCut_m = (cut - point.y) / sunQ.y;  // along +sun when > 0, along -sun when < 0
+      if (toCut_m > 0.0) selfPath_m.x = min(selfPath_m.x, toCut_m); else selfPath_m.y = min(selfPath_m.y, -toCut_m);
+    }
     Real selfSigma = sigma * cloudFrame.diffusion.y;
-    Vec2 fluxes = cloudDiffuseFluxes(-log(max(occlusion, 1e-30)), selfSigma * selfPath_m.x, selfSigma * selfPath_m.y,
-                                     p.extra.w, occlusion, cloudFrame.diffusion.x);
+    Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, occlusion,
+                                     cloudFrame.diffusion.x);
     Real diffuse = diffuseRadianceTowards(fluxes, dir, cloudFrame.toSun.xyz) * opacity;
     Vec3 radiance = light.sun.rgb * ((s.x * phase + multiple) * occlusion + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic

@@ -17,7 +17,8 @@
 // b is 3/4 in the Eddington approximation for light arriving diffuse; a beam goes about one
 // transport mean free path into the slab before it diffuses, and Monte Carlo slabs lit by a
 // beam at normal incidence with g = 0.85 (optical depth 5-60, Diffusion.SlabMatchesMonteCarlo)
-// are fitted by b = 0.52 to within 0.04 in R and T, where 3/4 misses T by up to 0.12.
+// are fitted by b = 0.52 to within 0.043 in R and T (0.014 from optical depth 10), where 3/4
+// misses T by up to 0.12.
 
 const Real DIFFUSION_PI = 3.14159265358979323846;
 const Real DIFFUSION_B = 0.52;
@@ -57,7 +58,7 @@ CUMULUS_FN Real diffuseRadianceTowards(Vec2 fluxes, Vec3 viewDir, Vec3 toSun) {
 // Distances from a point `p` inside the unit sphere to its surface along +d (x) and -d (y), in
 // units of 1 / |d| (metres when d is a world direction in unit-sphere units per metre).
 CUMULUS_FN Vec2 distancesToUnitSphere(Vec3 p, Vec3 d) {
-  Real a = dot(d, d), b = dot(p, d), c = min(dot(p, p) - 1.0, 0.0);
+  Real a = max(dot(d, d), 1e-20), b = dot(p, d), c = min(dot(p, p) - 1.0, 0.0);
   Real root = sqrt(max(b * b - a * c, 0.0));
   Vec2 r;
   r.x = max((root - b) / a, 0.0);
