@@ -142,12 +142,15 @@ lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
 // A conservative slab of optical depth tau lit by a beam at normal incidence, scattering with a
 // Henyey-Greenstein phase function of asymmetry g: the fractions of the beam's photons that leave
 // through the lit side (R) and through the other (T), by Monte Carlo.
-std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint64_t seed) {
+// With `diffuse`, the light arrives from the whole hemisphere instead (cosine-weighted, as from
+// a uniform sky).
+std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint64_t seed, bool diffuse = false) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   int reflected = 0, transmitted = 0;
   for (int n = 0; n < photons; ++n) {
-    double z = 0.0, mu = 1.0;  // optical depth below the lit side; direction cosine into the slab
+    // Optical depth below the lit side; direction cosine into the slab.
+    double z = 0.0, mu = diffuse ? std::sqrt(1.0 - u01(rng)) : 1.0;
     for (;;) {
       z += mu * -std::log(1.0 - u01(rng));
       if (z < 0.0) { ++reflected; break; }
@@ -222,6 +225,20 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
   EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, -toSun, toSun), 0.0, 1e-12);
 }
 
+TEST(Diffusion, DiffuseLightThroughASlab) {
+  // Skylight through the cloud above a particle: the Eddington transmission for diffuse
+  // incidence against a Monte Carlo of the same slab lit by a uniform sky (20000 photons).
+  // Measured: 0.028 off at optical depth 5, 0.005 from 20 on; bounded with room for the noise.
+  constexpr double kEddingtonErrorThin = 0.04, kEddingtonErrorDeep = 0.012;
+  const double g = kDiffusionAsymmetry;
+  EXPECT_DOUBLE_EQ(ref::diffuseTransmission(0.0, g), 1.0);
+  for (double tau : {5.0, 20.0, 60.0}) {
+    const double T = monteCarloSlab(tau, g, 20000, 11, true).second;
+    EXPECT_NEAR(ref::diffuseTransmission(tau, g), T, tau < 10.0 ? kEddingtonErrorThin : kEddingtonErrorDeep) << tau;
+    std::printf("diffuse slab tau %.0f: Eddington T %.3f, Monte Carlo %.3f\n", tau, ref::diffuseTransmission(tau, g), T);
+  }
+}
+
 TEST(Diffusion, DistancesToTheUnitSphere) {
   EXPECT_NEAR(ref::distancesToUnitSphere({0.0, 0.0, 0.0}, {0.0, 0.0, 0.5}).x, 2.0, 1e-12);  // 1 / |d|
   const glm::dvec2 d = ref::distancesToUnitSphere({0.5, 0.0, 0.0}, {1.0, 0.0, 0.0});
@@ -256,6 +273,22 @@ TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {
   computeLightOcclusion(qs, {0, -1, 0}, 300.0);
   EXPECT_NEAR(qs[0].extra.z, 0.0f, 1e-6f);
   EXPECT_NEAR(qs[1].extra.z, chord, 1e-5);
+}
+
+TEST(LightOcclusion, TheVerticalColumnIsWalkedForSkylight) {
+  // With the sun low in the east, the stacked pair casts no sunlight shadow on itself, but the
+  // lower one is under the upper one's chord for skylight (column.x) and the upper one above
+  // the lower one's for the light from the ground (column.y).
+  const float r = 200.0f, sigma = 0.01f;
+  const double chord = sigma * kMeanChordDensity * 2.0 * r;
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({0, 1700, 0}, r, sigma)};
+  computeLightOcclusion(ps, {1, 0, 0}, 300.0);
+  EXPECT_NEAR(ps[0].extra.z, 0.0f, 1e-6f);
+  EXPECT_NEAR(ps[1].extra.z, 0.0f, 1e-6f);
+  EXPECT_NEAR(ps[0].column.x, chord, 1e-5);
+  EXPECT_NEAR(ps[0].column.y, 0.0f, 1e-6f);
+  EXPECT_NEAR(ps[1].column.x, 0.0f, 1e-6f);
+  EXPECT_NEAR(ps[1].column.y, chord, 1e-5);
 }
 
 TEST(LightOcclusion, OverlappingParticlesShadowEachOtherBothWays) {

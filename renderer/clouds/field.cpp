@@ -248,11 +248,14 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
   return out;
 }
 
-void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m) {
+ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 direction, double tileSize_m) {
   const size_t n = particles.size();
-  if (n == 0) return;
-  // Light-space frame: u, v span the plane perpendicular to the sun.
-  const glm::dvec3 l = glm::normalize(toSun);
+  ColumnDepths out;
+  out.toward.assign(n, 0.0);
+  out.away.assign(n, 0.0);
+  if (n == 0) return out;
+  // Light-space frame: u, v span the plane perpendicular to the direction (the sun's, say).
+  const glm::dvec3 l = glm::normalize(direction);
   const glm::dvec3 u = glm::normalize(glm::cross(l, std::abs(l.y) < 0.99 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0)));
   const glm::dvec3 v = glm::cross(l, u);
   struct Info {
@@ -277,18 +280,41 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
   const double su = (maxU - minU) / nu + 1e-9, sv = (maxV - minV) / nv + 1e-9;
   // Per-tile lists in order of distance towards the sun (nearest the sun last): ordered by a
   // stable key, so the result never depends on insertion order.
-  std::vector<std::vector<uint32_t>> tiles(size_t(nu) * nv);
-  for (size_t i = 0; i < n; ++i) {
+  // One flat array of lists (offsets, then entries): tens of thousands of tiles, most of them
+  // empty, cost more as separate vectors than the walks themselves.
+  auto tileRange = [&](size_t i, int& u0, int& u1, int& v0, int& v1) {
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius;
-    const int u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
-    const int v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
+    u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
+    v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
+  };
+  std::vector<uint32_t> offsets(size_t(nu) * nv + 1, 0);
+  for (size_t i = 0; i < n; ++i) {
+    int u0, u1, v0, v1;
+    tileRange(i, u0, u1, v0, v1);
     for (int b = v0; b <= v1; ++b)
-      for (int a = u0; a <= u1; ++a) tiles[size_t(b) * nu + a].push_back(uint32_t(i));
+      for (int a = u0; a <= u1; ++a) ++offsets[size_t(b) * nu + a + 1];
   }
-  for (auto& t : tiles)
-    std::sort(t.begin(), t.end(), [&](uint32_t a, uint32_t b) {
+  for (size_t t = 1; t < offsets.size(); ++t) offsets[t] += offsets[t - 1];
+  std::vector<uint32_t> entries(offsets.back());
+  {
+    std::vector<uint32_t> filled(offsets.begin(), offsets.end() - 1);
+    for (size_t i = 0; i < n; ++i) {
+      int u0, u1, v0, v1;
+      tileRange(i, u0, u1, v0, v1);
+      for (int b = v0; b <= v1; ++b)
+        for (int a = u0; a <= u1; ++a) entries[filled[size_t(b) * nu + a]++] = uint32_t(i);
+    }
+  }
+  for (size_t t = 0; t + 1 < offsets.size(); ++t)
+    std::sort(entries.begin() + offsets[t], entries.begin() + offsets[t + 1], [&](uint32_t a, uint32_t b) {
       return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b;
     });
+  struct TileList {
+    const uint32_t *first, *last;
+    const uint32_t* begin() const { return first; }
+    const uint32_t* end() const { return last; }
+  };
+  auto tile = [&](size_t t) { return TileList{entries.data() + offsets[t], entries.data() + offsets[t + 1]}; };
   // The optical depth that the ray from particle i's centre along +l (towards the sun) or -l
   // (away from it) cuts through the other particles of its tile: the chords of their ellipsoids
   // beyond the centre, times their extinction and mean chord density. Every particle of the list
@@ -300,7 +326,7 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
     const glm::dvec3 d = towardsSun ? l : -l;
     double tau = 0.0;
-    for (uint32_t j : tiles[size_t(b) * nu + a]) {
+    for (uint32_t j : tile(size_t(b) * nu + a)) {
       if (j == i) continue;
       const auto& o = particles[j];
       // The ray centre_i + s d (s >= 0) through ellipsoid o, in o's unit-sphere frame.
@@ -317,21 +343,24 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     }
     return tau;
   };
+  // Each particle writes only its own entries: the same result on any number of cores.
   std::vector<double> toward(n, 0.0), away(n, 0.0);
-  for (size_t i = 0; i < n; ++i) {
+  parallelFor(int(n), [&](int k) {
+    const size_t i = size_t(k);
     toward[i] = columnDepth(i, true);
     away[i] = columnDepth(i, false);
-  }
+  });
   // Smoothing over the neighbours beside each particle (in the same tile, within 1.5 x their
   // summed radii, and less than half of that apart along the sun), weighted by extinction and
   // closeness: soft shadow edges instead of per-particle steps. In optical depth, so that a deep
   // column stays deep; a neighbour above or below along the sun is left out, as its depth
   // includes this particle's own chord (averaging it in would make the particle shadow itself).
-  for (size_t i = 0; i < n; ++i) {
+  parallelFor(int(n), [&](int k) {
+    const size_t i = size_t(k);
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
     double sum = toward[i] * 2.0, sumAway = away[i] * 2.0, weight = 2.0;
-    for (uint32_t j : tiles[size_t(b) * nu + a]) {
+    for (uint32_t j : tile(size_t(b) * nu + a)) {
       if (j == i) continue;
       const double d = glm::length(info[j].c - info[i].c);
       if (d > 1.5 * (info[i].radius + info[j].radius)) continue;
@@ -341,8 +370,21 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
       sumAway += away[j] * w;
       weight += w;
     }
-    particles[i].extra.z = float(sum / weight);
-    particles[i].extra.w = float(sumAway / weight);
+    out.toward[i] = sum / weight;
+    out.away[i] = sumAway / weight;
+  });
+  return out;
+}
+
+void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m) {
+  const ColumnDepths sun = columnDepths(particles, toSun, tileSize_m);
+  // Skylight comes from above and the lit ground from below: the columns along the vertical at
+  // the camera (within the cut-off the layer's curvature turns it by under half a degree).
+  const ColumnDepths vertical = columnDepths(particles, glm::dvec3(0.0, 1.0, 0.0), tileSize_m);
+  for (size_t i = 0; i < particles.size(); ++i) {
+    particles[i].extra.z = float(sun.toward[i]);
+    particles[i].extra.w = float(sun.away[i]);
+    particles[i].column = glm::vec4(float(vertical.toward[i]), float(vertical.away[i]), 0.0f, 0.0f);
   }
 }
 

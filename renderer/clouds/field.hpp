@@ -108,7 +108,15 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
 // optical depth, so that a deep column stays deep), are stored: extra.z = depth towards the sun
 // (exp(-extra.z) of the direct sunlight reaches the particle), extra.w = depth away from it
 // (lib/diffusion.glsl uses both). `toSun` is the unit direction towards the sun.
+// The same walk along the vertical gives column.x, column.y: the depth above and below, which
+// the skylight and the light from the ground cross.
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m);
+// The walk for one direction: per particle, the smoothed optical depth of the other particles
+// towards `direction` and away from it.
+struct ColumnDepths {
+  std::vector<double> toward, away;
+};
+ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 direction, double tileSize_m);
 // Mean density of the reference particle along a chord (its metaball kernel times noise),
 // used for the occluders' optical depth.
 inline constexpr double kMeanChordDensity = 0.45;

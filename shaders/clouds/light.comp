@@ -61,7 +61,14 @@ void main() {
   PointLight ground = lightAtPoint(atmosphere, groundPoint, cloudFrame.toSun.xyz);
   Real muSunGround = max(dot(normalize(planetPosition(atmosphere, groundPoint)), cloudFrame.toSun.xyz), 0.0);
   Vec3 fromBelow = atmosphere.groundAlbedo * (atmosphere.solarIrradiance * ground.sunTransmittance * muSunGround + ground.skyIrradiance);
-  o.ambient = Vec4((light.skyIrradiance + fromBelow) / (2.0 * ATMO_PI), 0.0);
+  // Each crosses the rest of the cloud on its side first, as diffuse light through a slab
+  // (lib/diffusion.glsl): the other particles above and below (the particle's own attenuation is
+  // its opacity, which the shading multiplies in). The ground's light is taken as if no cloud
+  // shaded the ground (the shadow is the shafts' map, not read here).
+  Real g = cloudFrame.diffusion.x;
+  o.ambient = Vec4((light.skyIrradiance * diffuseTransmission(p.column.x, g) + fromBelow * diffuseTransmission(p.column.y, g)) /
+                       (2.0 * ATMO_PI),
+                   0.0);
   AerialSample ap = aerialPerspectiveAt(frame, world);
   o.aerialTransmittance = Vec4(ap.transmittance, 0.0);
   o.aerialInscatter = Vec4(ap.inscatter, 0.0);

@@ -23,6 +23,10 @@
 const Real DIFFUSION_PI = 3.14159265358979323846;
 const Real DIFFUSION_B = 0.52;
 
+// The part of diffuse light (skylight, light from the ground) that crosses a conservative slab of
+// optical depth tau: the Eddington two-stream value for diffuse incidence, 1 / (1 + 3/4 (1 - g) tau).
+CUMULUS_FN Real diffuseTransmission(Real tau, Real g) { return 1.0 / (1.0 + 0.75 * (1.0 - g) * tau); }
+
 // (away, back): the diffuse fluxes without the direct beam, per unit flux of the beam arriving
 // at the slab; g is the asymmetry of the medium's phase function.
 CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
