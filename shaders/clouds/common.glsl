@@ -26,3 +26,28 @@ Vec3 fetchAerialTransmittance(IVec3 p) { return imageLoad(aerialTransmittanceLut
 #define ATMO_HAS_IRRADIANCE
 #define ATMO_HAS_AERIAL
 #include "lib/atmosphere.glsl"
+
+// A world vector in a particle's unit-sphere frame: per axis, its component over that radius
+// (a direction in metres becomes unit-sphere units per metre).
+Vec3 toParticleUnits(CloudParticle p, Vec3 v) {
+  return Vec3(dot(v, p.axisX.xyz) / p.axisX.w, dot(v, p.axisY.xyz) / p.axisY.w, dot(v, p.axisZ.xyz) / p.axisZ.w);
+}
+
+// The reference-particle LUTs along one ray entering the particle's unit sphere at `entry`
+// along unit `localDir`, with the sun at unit `sunLocal` (all in its unit frame): the mean
+// density along the chord (optical-depth LUT, at the particle's rotation), and (single
+// scattering without phase, multiple scattering) of the homogeneous-sphere LUTs at the optical
+// radius that density gives.
+struct ParticleRay {
+  Real density;
+  Vec2 scattering;
+};
+ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLocal) {
+  ParticleRay r;
+  Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
+  r.density = sampleOpticalDepth(unit, IVec4(cloudFrame.odSize)).x;
+  Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
+  Real level = scatLevel(p.centre_m.w * max(r.density, 0.05) * meanRadius, cloudFrame.lut.x);
+  r.scattering = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
+  return r;
+}

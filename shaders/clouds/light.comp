@@ -21,28 +21,22 @@ const Real GOLDEN_ANGLE = 2.39996323;
 Real meanMultipleScatteringPerOpacity(CloudParticle p) {
   // Seen from the camera (any direction will do for a camera at the centre).
   Vec3 dir = dot(p.centre_m.xyz, p.centre_m.xyz) > 1e-6 ? normalize(p.centre_m.xyz) : Vec3(0.0, 1.0, 0.0);
-  Vec3 dq = Vec3(dot(dir, p.axisX.xyz) / p.axisX.w, dot(dir, p.axisY.xyz) / p.axisY.w, dot(dir, p.axisZ.xyz) / p.axisZ.w);
+  Vec3 dq = toParticleUnits(p, dir);
   Vec3 localDir = normalize(dq);
   Real metresPerUnit = 1.0 / length(dq);
-  Vec3 sunLocal = normalize(Vec3(dot(cloudFrame.toSun.xyz, p.axisX.xyz) / p.axisX.w,
-                                 dot(cloudFrame.toSun.xyz, p.axisY.xyz) / p.axisY.w,
-                                 dot(cloudFrame.toSun.xyz, p.axisZ.xyz) / p.axisZ.w));
+  Vec3 sunLocal = normalize(toParticleUnits(p, cloudFrame.toSun.xyz));
   Vec3 t1 = normalize(abs(localDir.y) < 0.9 ? cross(localDir, Vec3(0.0, 1.0, 0.0)) : cross(localDir, Vec3(1.0, 0.0, 0.0)));
   Vec3 t2 = cross(localDir, t1);
   Real sigma = p.centre_m.w;
-  Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
   Real sumMultiple = 0.0, sumOpacity = 0.0;
   for (int i = 0; i < MS_DISC_SAMPLES; ++i) {
     Real r = 0.98 * sqrt((Real(i) + 0.5) / Real(MS_DISC_SAMPLES));
     Real phi = GOLDEN_ANGLE * Real(i);
     Vec3 entry = (t1 * cos(phi) + t2 * sin(phi)) * r - localDir * sqrt(1.0 - r * r);
-    // As clouds/shading.glsl shades a pixel: optical depth, then the LUT at that optical radius.
-    Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
-    Real density = sampleOpticalDepth(unit, IVec4(cloudFrame.odSize)).x;
-    Real tau = sigma * density * 2.0 * sqrt(1.0 - r * r) * metresPerUnit;
-    Real level = scatLevel(sigma * max(density, 0.05) * meanRadius, cloudFrame.lut.x);
-    sumMultiple += sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize)).y;
-    sumOpacity += 1.0 - exp(-tau);
+    // The lookup clouds/shading.glsl makes for a pixel.
+    ParticleRay ray = particleRay(p, entry, localDir, sunLocal);
+    sumMultiple += ray.scattering.y;
+    sumOpacity += 1.0 - exp(-sigma * ray.density * 2.0 * sqrt(1.0 - r * r) * metresPerUnit);
   }
   return sumOpacity > 1e-6 ? sumMultiple / sumOpacity : 0.0;
 }

@@ -34,8 +34,8 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
   f.hit = false;
   // Into the particle's unit-sphere frame: rows are the axes divided by the radii.
   Vec3 rel = -p.centre_m.xyz;
-  Vec3 q = Vec3(dot(rel, p.axisX.xyz) / p.axisX.w, dot(rel, p.axisY.xyz) / p.axisY.w, dot(rel, p.axisZ.xyz) / p.axisZ.w);
-  Vec3 dq = Vec3(dot(dir, p.axisX.xyz) / p.axisX.w, dot(dir, p.axisY.xyz) / p.axisY.w, dot(dir, p.axisZ.xyz) / p.axisZ.w);
+  Vec3 q = toParticleUnits(p, rel);
+  Vec3 dq = toParticleUnits(p, dir);
   // |q + t dq| = 1 with t in metres along the world ray: a t^2 + 2 b t + c = 0. The
   // discriminant b^2 - a c cancels badly for far particles (|q| ~ 200 at 40 km) in float; the
   // same value as a (1 - |closest point|^2) does not.
@@ -65,20 +65,14 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     f.color = Vec3(p.extra.w) * (1.0 - exp(-f.tau));
   } else {
     Vec3 entry = normalize(q + dq * t0);
-    Vec3 localDir = normalize(dq);
-    // Optical depth: the LUT's mean density along the chord (at the particle's rotation), times
-    // the particle's extinction and the world length of the (cut) chord.
-    Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
-    Real density = sampleOpticalDepth(unit, IVec4(cloudFrame.odSize)).x;
+    Vec3 sunQ = toParticleUnits(p, cloudFrame.toSun.xyz);  // unit-sphere units per metre
+    // Optical depth: the LUT's mean density along the chord times the particle's extinction and
+    // the world length of the (cut) chord; scattering from the homogeneous-sphere LUTs.
+    ParticleRay ray = particleRay(p, entry, normalize(dq), normalize(sunQ));
+    Real density = ray.density;
+    Vec2 s = ray.scattering;
     f.tau = sigma * density * (t1 - t0);
     Real opacity = 1.0 - exp(-f.tau);
-    // Scattering: the homogeneous-sphere LUTs at the particle's optical radius.
-    Vec3 sunQ = Vec3(dot(cloudFrame.toSun.xyz, p.axisX.xyz) / p.axisX.w, dot(cloudFrame.toSun.xyz, p.axisY.xyz) / p.axisY.w,
-                     dot(cloudFrame.toSun.xyz, p.axisZ.xyz) / p.axisZ.w);  // unit-sphere units per metre
-    Vec3 sunLocal = normalize(sunQ);
-    Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
-    Real level = scatLevel(sigma * max(density, 0.05) * meanRadius, cloudFrame.lut.x);
-    Vec2 s = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
     Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
     // Sunlight: the direct beam, shadowed by the occluders between the particle and the sun
     // (occlusion), scattered once (LUT x phase, per pixel: forward-scattering rims and silver
