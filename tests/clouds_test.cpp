@@ -112,6 +112,61 @@ TEST(Particles, NoPoppingAlongACameraPathAcrossRingBoundaries) {
   }
 }
 
+// The wind moves the coverage field over the fixed world cells: a particle must fade in and out
+// with it (no particle appears or vanishes with a large extinction), and the light-occlusion
+// walk's depths must follow smoothly (its neighbour smoothing has no hard limits, and its tile
+// grid, which follows the particles' extent, must not show). 0.5 s steps of 10 m/s wind over
+// 100 s: 1 km of drift, so a few hundred particles cross their thresholds.
+TEST(Particles, NoPoppingAsTheWindMovesTheField) {
+  CloudSettings s = settings(0.5);
+  s.wind_mps = {10.0, 0.0};
+  const glm::dvec3 cam(0.0, 2.0, 0.0), toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
+  struct State {
+    float sigma, toward, away;
+  };
+  auto field = [&](double t) {
+    CloudSettings at = s;
+    at.time_s = t;
+    auto ps = buildParticles(at, cam);
+    computeLightOcclusion(ps, toSun, at.quality.innerCellSize_m);
+    std::map<std::pair<long, long>, State> m;  // keyed by world x, z: fixed per cell and layer
+    for (const auto& p : ps) m[{std::lround(p.centre_m.x * 10.0f), std::lround(p.centre_m.z * 10.0f)}] = {p.centre_m.w, p.extra.z, p.extra.w};
+    return m;
+  };
+  const double sigmaMax = kSigmaBase_per_m * s.density;
+  // A particle's extinction changes by at most kMaxFadeStep of the full one per 5 m step:
+  // measured 0.154 where the field's edge (about 100 m wide) sweeps over a cell; without the
+  // fade-in a particle appears with 0.4 of it at least (measured 0.589).
+  const double kMaxFadeStep = 0.25;
+  // Optical depth towards or away from the sun, per step, times the particle's share of the full
+  // extinction: measured 2.87 with the tapers, 9.26 with hard limits on the smoothing and 6.65
+  // without the fade-in.
+  const double kMaxDepthStep = 4.5;
+  auto prev = field(0.0);
+  double worstSigma = 0.0, worstDepth = 0.0;
+  int appeared = 0;
+  for (int step = 1; step <= 200; ++step) {
+    const auto cur = field(0.5 * step);
+    for (const auto& [key, c] : cur) {
+      auto it = prev.find(key);
+      const State before = it == prev.end() ? State{0.0f, c.toward, c.away} : it->second;
+      appeared += it == prev.end();
+      worstSigma = std::max(worstSigma, std::abs(double(c.sigma - before.sigma)) / sigmaMax);
+      // Weighted by how much the particle shows (a fading particle takes its neighbours' depth).
+      const double shows = std::min(c.sigma, before.sigma) / sigmaMax;
+      worstDepth = std::max({worstDepth, shows * std::abs(double(c.toward - before.toward)), shows * std::abs(double(c.away - before.away))});
+    }
+    for (const auto& [key, p] : prev)
+      if (!cur.count(key)) worstSigma = std::max(worstSigma, double(p.sigma) / sigmaMax);
+    prev = cur;
+  }
+  std::printf("over 200 steps: %d particles appeared; worst change per step: extinction %.4f of full, depth %.3f\n", appeared,
+              worstSigma, worstDepth);
+  EXPECT_GT(appeared, 50);
+  EXPECT_LT(worstSigma, kMaxFadeStep);
+  EXPECT_LT(worstDepth, kMaxDepthStep);
+}
+
 TEST(Quality, PresetsAndErrors) {
   EXPECT_TRUE(qualityPreset("draft").ok());
   EXPECT_TRUE(qualityPreset("normal").ok());
@@ -310,16 +365,19 @@ TEST(LightOcclusion, OverlappingParticlesShadowEachOtherBothWays) {
 }
 
 TEST(LightOcclusion, SmoothsShadowsOverNeighboursBesideEachOther) {
-  // Two spheres side by side under the sun, one with a third above it: the shadowed one is lit a
-  // little by its neighbour's light and the neighbour shaded a little (soft shadow edges), the
-  // order staying the same.
+  // Two overlapping spheres side by side under the sun, one with a smaller third above it that
+  // misses the other's column: the shadowed one is lit a little by its neighbour's light and the
+  // neighbour shaded a little (soft shadow edges), the order staying the same.
   const float r = 200.0f, sigma = 0.01f;
-  const double chord = sigma * kMeanChordDensity * 2.0 * r;
-  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({300, 1000, 0}, r, sigma),
-                                             sphereAt({0, 1700, 0}, r, sigma)};
+  // Unsmoothed, upwards: 0 crosses the third (200 m) and the part of 1 above its centre
+  // (sqrt(200^2 - 180^2) = 87 m); 1 crosses only that part of 0.
+  const double perMetre = sigma * kMeanChordDensity, half = std::sqrt(200.0 * 200.0 - 180.0 * 180.0);
+  const double raw0 = perMetre * (200.0 + half), raw1 = perMetre * half;
+  std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({180, 1000, 0}, r, sigma),
+                                             sphereAt({0, 1700, 0}, 100.0f, sigma)};
   computeLightOcclusion(ps, {0, 1, 0}, 600.0);
-  EXPECT_LT(ps[0].extra.z, chord);
-  EXPECT_GT(ps[1].extra.z, 0.0f);
+  EXPECT_LT(ps[0].extra.z, raw0 - 0.05 * (raw0 - raw1));
+  EXPECT_GT(ps[1].extra.z, raw1 + 0.05 * (raw0 - raw1));
   EXPECT_GT(ps[0].extra.z, ps[1].extra.z);
 }
 

@@ -20,6 +20,9 @@ constexpr double kEdgeSize = 0.45;
 constexpr double kEdgeDensity = 0.4;
 constexpr double kUpperLayerInterior = 0.3;
 constexpr double kJitter = 0.8;
+// A particle's extinction rises from 0 over this much coverage (or interior) above the
+// threshold where it appears.
+constexpr double kFadeIn = 0.12;
 // Horizontal radius in cells of a full-size particle: 0.63-1.04 (x 1.15 of the 0.55-0.9 range),
 // so that neighbours overlap into one body.
 constexpr double kRadiusScale = 1.15;
@@ -47,6 +50,7 @@ Result<Quality> qualityPreset(const std::string& name) {
     q.cellsPerSide = 12;
     q.layersPerCell = 1;
     q.cutoffDistance_m = 30000.0;
+    q.largestCell_m = 2400.0;
     q.downscale = 4;
   } else if (name == "normal") {
     // the defaults
@@ -56,6 +60,7 @@ Result<Quality> qualityPreset(const std::string& name) {
     q.cellsPerSide = 20;
     q.layersPerCell = 3;
     q.cutoffDistance_m = 60000.0;
+    q.largestCell_m = 800.0;
     q.downscale = 1;
   } else {
     return makeError(ErrorKind::InvalidArgument, "unknown quality preset '" + name + "' (draft, normal, high)");
@@ -185,6 +190,8 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
     const double c = q.innerCellSize_m * std::pow(2.0, ring);
     // Snapped to twice the cell size, so the next ring's cells align with this ring's square.
     const glm::dvec2 centre = glm::round(glm::dvec2(cam.x, cam.z) / (2.0 * c)) * (2.0 * c);
+    const int sub = c > q.largestCell_m ? std::min(4, int(std::lround(c / q.largestCell_m))) : 1;
+    const double sc = c / sub;
     for (int j = -n / 2; j < n / 2; ++j)
       for (int i = -n / 2; i < n / 2; ++i) {
         const glm::dvec2 cellCentre = centre + (glm::dvec2(i, j) + 0.5) * c;
@@ -193,48 +200,60 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
         const double dist = glm::length(rel);
         const double w = ringWeight(q, ring, cheb, dist);
         if (w <= 0.0) continue;
-        const CoverageSample cs = field.sample(cellCentre);
-        const double cov = cs.coverage;
-        if (cov < 0.02) continue;
-        // World cell index: the same world cell gets the same particles from any camera.
-        const int64_t ix = int64_t(std::llround(cellCentre.x / c - 0.5)), iz = int64_t(std::llround(cellCentre.y / c - 0.5));
-        for (int layer = 0; layer < L; ++layer) {
-          const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
-          const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
-          const double h5 = unit(mix(key + 5));
-          // Upper layers are smaller and present only inside a cloud (towers).
-          const double layerCov = cov - 0.35 * layer;
-          if (layerCov <= 0.02) continue;
-          if (layer > 0 && cs.interior < kUpperLayerInterior * layer) continue;
-          const double size = (kEdgeSize + (1.0 - kEdgeSize) * cs.interior) * (0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0)));
-          const double rh = c * (0.55 + 0.35 * h1) * size * (1.0 - 0.2 * layer) * kRadiusScale;
-          const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
-          const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (kJitter * c);
-          const glm::dvec2 xz = cellCentre + jitter;
-          // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
-          // at the base altitude; upper layers sit on it.
-          const double cutLocal = -0.4;
-          const double altitude = s.baseAltitude_m + rv * 0.4 + layer * 0.7 * rv;
-          const double horiz2 = xz.x * xz.x + xz.y * xz.y;
-          const double y = std::sqrt(std::max((R + altitude) * (R + altitude) - horiz2, 0.0)) - R;
-          const glm::dvec3 worldCentre(xz.x, y, xz.y);
-          const glm::dvec3 up = glm::normalize(worldCentre - planetCentre);
-          const double rot = 2.0 * kPi * h5;
-          // A horizontal frame rotated by rot about the local vertical.
-          glm::dvec3 east = glm::normalize(glm::cross(up, glm::dvec3(0.0, 0.0, 1.0)));
-          glm::dvec3 south = glm::cross(east, up);
-          const glm::dvec3 ax = east * std::cos(rot) + south * std::sin(rot);
-          const glm::dvec3 az = glm::cross(ax, up);
-          lut::gpu::CloudParticle p{};
-          const glm::dvec3 relCentre = worldCentre - cam;
-          const double sigma_per_m = kSigmaBase_per_m * s.density * w * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
-          p.centre_m = glm::vec4(glm::vec3(relCentre), float(sigma_per_m));
-          p.axisX = glm::vec4(glm::vec3(ax), float(rh));
-          p.axisY = glm::vec4(glm::vec3(up), float(rv));
-          p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
-          p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
-          items.push_back({p, glm::length(relCentre), key});
-        }
+        // A cell larger than largestCell_m is split: each sub-cell samples the field and gets its
+        // own particles (cloud-sized far away too), with the cell's ring weight.
+        for (int sj = 0; sj < sub; ++sj)
+          for (int si = 0; si < sub; ++si) {
+            const glm::dvec2 subCentre = cellCentre + (glm::dvec2(si, sj) + 0.5 - 0.5 * sub) * sc;
+            const CoverageSample cs = field.sample(subCentre);
+            const double cov = cs.coverage;
+            if (cov < 0.02) continue;
+            // World cell index: the same world cell gets the same particles from any camera.
+            const int64_t ix = int64_t(std::llround(subCentre.x / sc - 0.5)), iz = int64_t(std::llround(subCentre.y / sc - 0.5));
+            for (int layer = 0; layer < L; ++layer) {
+              const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
+              const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
+              const double h5 = unit(mix(key + 5));
+              // Upper layers are smaller and present only inside a cloud (towers).
+              const double layerCov = cov - 0.35 * layer;
+              if (layerCov <= 0.02) continue;
+              if (layer > 0 && cs.interior < kUpperLayerInterior * layer) continue;
+              const double size = (kEdgeSize + (1.0 - kEdgeSize) * cs.interior) * (0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0)));
+              const double rh = sc * (0.55 + 0.35 * h1) * size * (1.0 - 0.2 * layer) * kRadiusScale;
+              const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
+              const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (kJitter * sc);
+              const glm::dvec2 xz = subCentre + jitter;
+              // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
+              // at the base altitude; upper layers sit on it.
+              const double cutLocal = -0.4;
+              const double altitude = s.baseAltitude_m + rv * 0.4 + layer * 0.7 * rv;
+              const double horiz2 = xz.x * xz.x + xz.y * xz.y;
+              const double y = std::sqrt(std::max((R + altitude) * (R + altitude) - horiz2, 0.0)) - R;
+              const glm::dvec3 worldCentre(xz.x, y, xz.y);
+              const glm::dvec3 up = glm::normalize(worldCentre - planetCentre);
+              const double rot = 2.0 * kPi * h5;
+              // A horizontal frame rotated by rot about the local vertical.
+              glm::dvec3 east = glm::normalize(glm::cross(up, glm::dvec3(0.0, 0.0, 1.0)));
+              glm::dvec3 south = glm::cross(east, up);
+              const glm::dvec3 ax = east * std::cos(rot) + south * std::sin(rot);
+              const glm::dvec3 az = glm::cross(ax, up);
+              lut::gpu::CloudParticle p{};
+              const glm::dvec3 relCentre = worldCentre - cam;
+              // A particle fades in with its layer's coverage (and an upper one with the interior)
+              // instead of appearing at full extinction where they cross their thresholds: the
+              // advected field moves those crossings over the fixed cells as time goes on.
+              const double presence = smoothstep(0.02, kFadeIn, layerCov) *
+                                      (layer > 0 ? smoothstep(kUpperLayerInterior * layer, kUpperLayerInterior * layer + kFadeIn, cs.interior) : 1.0);
+              const double sigma_per_m =
+                  kSigmaBase_per_m * s.density * w * presence * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
+              p.centre_m = glm::vec4(glm::vec3(relCentre), float(sigma_per_m));
+              p.axisX = glm::vec4(glm::vec3(ax), float(rh));
+              p.axisY = glm::vec4(glm::vec3(up), float(rv));
+              p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
+              p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
+              items.push_back({p, glm::length(relCentre), key});
+            }
+          }
       }
   }
   // Back to front; equal distances (rare) ordered by the per-particle key: deterministic.
@@ -282,39 +301,46 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
   // stable key, so the result never depends on insertion order.
   // One flat array of lists (offsets, then entries): tens of thousands of tiles, most of them
   // empty, cost more as separate vectors than the walks themselves.
-  auto tileRange = [&](size_t i, int& u0, int& u1, int& v0, int& v1) {
-    const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius;
-    u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
-    v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
-  };
-  std::vector<uint32_t> offsets(size_t(nu) * nv + 1, 0);
-  for (size_t i = 0; i < n; ++i) {
-    int u0, u1, v0, v1;
-    tileRange(i, u0, u1, v0, v1);
-    for (int b = v0; b <= v1; ++b)
-      for (int a = u0; a <= u1; ++a) ++offsets[size_t(b) * nu + a + 1];
-  }
-  for (size_t t = 1; t < offsets.size(); ++t) offsets[t] += offsets[t - 1];
-  std::vector<uint32_t> entries(offsets.back());
-  {
-    std::vector<uint32_t> filled(offsets.begin(), offsets.end() - 1);
-    for (size_t i = 0; i < n; ++i) {
-      int u0, u1, v0, v1;
-      tileRange(i, u0, u1, v0, v1);
-      for (int b = v0; b <= v1; ++b)
-        for (int a = u0; a <= u1; ++a) entries[filled[size_t(b) * nu + a]++] = uint32_t(i);
-    }
-  }
-  for (size_t t = 0; t + 1 < offsets.size(); ++t)
-    std::sort(entries.begin() + offsets[t], entries.begin() + offsets[t + 1], [&](uint32_t a, uint32_t b) {
-      return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b;
-    });
   struct TileList {
     const uint32_t *first, *last;
     const uint32_t* begin() const { return first; }
     const uint32_t* end() const { return last; }
   };
-  auto tile = [&](size_t t) { return TileList{entries.data() + offsets[t], entries.data() + offsets[t + 1]}; };
+  // Every particle is listed in the tiles its bounding square, widened by margin_m, overlaps.
+  struct Lists {
+    std::vector<uint32_t> offsets, entries;
+    TileList at(size_t t) const { return {entries.data() + offsets[t], entries.data() + offsets[t + 1]}; }
+  };
+  auto buildLists = [&](double margin_m) {
+    auto tileRange = [&](size_t i, int& u0, int& u1, int& v0, int& v1) {
+      const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius + margin_m;
+      u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
+      v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
+    };
+    Lists lists;
+    lists.offsets.assign(size_t(nu) * nv + 1, 0);
+    for (size_t i = 0; i < n; ++i) {
+      int u0, u1, v0, v1;
+      tileRange(i, u0, u1, v0, v1);
+      for (int b = v0; b <= v1; ++b)
+        for (int a = u0; a <= u1; ++a) ++lists.offsets[size_t(b) * nu + a + 1];
+    }
+    for (size_t t = 1; t < lists.offsets.size(); ++t) lists.offsets[t] += lists.offsets[t - 1];
+    lists.entries.resize(lists.offsets.back());
+    std::vector<uint32_t> filled(lists.offsets.begin(), lists.offsets.end() - 1);
+    for (size_t i = 0; i < n; ++i) {
+      int u0, u1, v0, v1;
+      tileRange(i, u0, u1, v0, v1);
+      for (int b = v0; b <= v1; ++b)
+        for (int a = u0; a <= u1; ++a) lists.entries[filled[size_t(b) * nu + a]++] = uint32_t(i);
+    }
+    return lists;
+  };
+  Lists walkLists = buildLists(0.0);
+  for (size_t t = 0; t + 1 < walkLists.offsets.size(); ++t)
+    std::sort(walkLists.entries.begin() + walkLists.offsets[t], walkLists.entries.begin() + walkLists.offsets[t + 1],
+              [&](uint32_t a, uint32_t b) { return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b; });
+  auto tile = [&](size_t t) { return walkLists.at(t); };
   // The optical depth that the ray from particle i's centre along +l (towards the sun) or -l
   // (away from it) cuts through the other particles of its tile: the chords of their ellipsoids
   // beyond the centre, times their extinction and mean chord density. Every particle of the list
@@ -350,22 +376,33 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
     toward[i] = columnDepth(i, true);
     away[i] = columnDepth(i, false);
   });
-  // Smoothing over the neighbours beside each particle (in the same tile, within 1.5 x their
-  // summed radii, and less than half of that apart along the sun), weighted by extinction and
-  // closeness: soft shadow edges instead of per-particle steps. In optical depth, so that a deep
-  // column stays deep; a neighbour above or below along the sun is left out, as its depth
-  // includes this particle's own chord (averaging it in would make the particle shadow itself).
+  // Smoothing over the neighbours beside each particle (within 1.5 x their summed radii, and
+  // less than half of that apart along the sun), weighted by extinction and closeness: soft
+  // shadow edges instead of per-particle steps. In optical depth, so that a deep column stays
+  // deep; a neighbour above or below along the sun is left out, as its depth includes this
+  // particle's own chord (averaging it in would make the particle shadow itself). Every limit
+  // tapers to 0 rather than cutting: radii and extinctions change smoothly with the wind and
+  // time, and so must the light. The neighbours come from lists widened by a tile: one whose
+  // centre lies within its radius plus a tile of i's across the light (in u and v) is in i's
+  // list wherever the tile grid falls, so the taper there keeps the grid (which follows the
+  // particles' extent) out of the result.
+  const Lists near = buildLists(tileSize_m);
   parallelFor(int(n), [&](int k) {
     const size_t i = size_t(k);
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
     double sum = toward[i] * 2.0, sumAway = away[i] * 2.0, weight = 2.0;
-    for (uint32_t j : tile(size_t(b) * nu + a)) {
+    for (uint32_t j : near.at(size_t(b) * nu + a)) {
       if (j == i) continue;
-      const double d = glm::length(info[j].c - info[i].c);
-      if (d > 1.5 * (info[i].radius + info[j].radius)) continue;
-      if (std::abs(info[j].depth - info[i].depth) > 0.5 * (info[i].radius + info[j].radius)) continue;
-      const double w = particles[j].centre_m.w / (particles[i].centre_m.w + 1e-9) * std::exp(-d / (info[i].radius + 1e-9));
+      const glm::dvec3 rel = info[j].c - info[i].c;
+      const double d = glm::length(rel), reach = info[i].radius + info[j].radius;
+      const double across =
+          std::max(std::abs(glm::dot(rel, u)), std::abs(glm::dot(rel, v))) / (info[j].radius + tileSize_m);
+      const double taper = (1.0 - smoothstep(1.0 * reach, 1.5 * reach, d)) *
+                           (1.0 - smoothstep(0.3 * reach, 0.5 * reach, std::abs(info[j].depth - info[i].depth))) *
+                           (1.0 - smoothstep(0.7, 1.0, across));
+      if (taper <= 0.0) continue;
+      const double w = taper * particles[j].centre_m.w / (particles[i].centre_m.w + 1e-9) * std::exp(-d / (info[i].radius + 1e-9));
       sum += toward[j] * w;
       sumAway += away[j] * w;
       weight += w;

@@ -19,6 +19,10 @@ struct Quality {
   int cellsPerSide = 16;          // of each ring's square (a multiple of 4)
   int layersPerCell = 2;          // stacked particles per cell
   double cutoffDistance_m = 40000.0;  // particles fade out over the last 20 % of it
+  // Cells of the outer rings larger than this are split into up to 4 x 4 sub-cells, each with
+  // its own particles: a cumulus is 1-2 km across whatever its distance, and a particle as wide
+  // as a 4.8 km cell but only as tall as the layer reads as a flat lens on the horizon.
+  double largestCell_m = 1200.0;
   int downscale = 2;              // particles drawn at 1/downscale of the output resolution (1, 2, 4)
 };
 Result<Quality> qualityPreset(const std::string& name);  // "draft", "normal", "high"
