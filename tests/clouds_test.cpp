@@ -8,6 +8,7 @@
 
 #include "clouds/diffusion_lib.hpp"
 #include "clouds/field.hpp"
+#include "clouds/silhouette_lib.hpp"
 #include "clouds/shadow.hpp"
 #include "clouds/tiles.hpp"
 #include "lut/noise.hpp"
@@ -302,6 +303,111 @@ TEST(Diffusion, DistancesToTheUnitSphere) {
   const glm::dvec2 off = ref::distancesToUnitSphere({0.0, 0.6, 0.0}, {1.0, 0.0, 0.0});
   EXPECT_NEAR(off.x, 0.8, 1e-12);
   EXPECT_NEAR(off.y, 0.8, 1e-12);
+}
+
+// ---- the particles' billowed outlines (shaders/lib/silhouette.glsl)
+
+glm::dvec3 randomDirection(std::mt19937& rng) {
+  std::normal_distribution<double> g;
+  return glm::normalize(glm::dvec3(g(rng), g(rng), g(rng)));
+}
+
+TEST(Silhouette, NoiseIsInRangeSeededAndLipschitz) {
+  std::mt19937 rng(7);
+  // Each octave is trilinear value noise with a C1 fade (slope at most 1.5 per lattice cell per
+  // axis), so |grad| <= 1.5 sqrt 3 per cell; two octaves (2 F and F D, weights 2/3, 1/3), then the
+  // 1.6 stretch.
+  const double kLipschitz = 1.6 * 1.5 * std::sqrt(3.0) * outline::SIL_FREQUENCY * (2.0 + outline::SIL_DETAIL) / 3.0;
+  double sum = 0.0, seedDifference = 0.0, worstSlope = 0.0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const glm::dvec3 p = randomDirection(rng);
+    const double v = outline::silhouetteNoise(p, 12345u);
+    ASSERT_GE(v, 0.0);
+    ASSERT_LE(v, 1.0);
+    ASSERT_EQ(v, outline::silhouetteNoise(p, 12345u));
+    sum += v;
+    seedDifference += std::abs(v - outline::silhouetteNoise(p, 54321u));
+    const glm::dvec3 step = randomDirection(rng) * 1e-5;
+    worstSlope = std::max(worstSlope, std::abs(outline::silhouetteNoise(p + step, 12345u) - v) / 1e-5);
+  }
+  std::printf("rim noise: mean %.3f, mean |difference| between seeds %.3f, steepest slope %.2f (bound %.2f)\n", sum / n,
+              seedDifference / n, worstSlope, kLipschitz);
+  EXPECT_NEAR(sum / n, 0.5, 0.05);
+  EXPECT_GT(seedDifference / n, 0.1) << "another seed, another outline";
+  EXPECT_LE(worstSlope, kLipschitz);
+}
+
+TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
+  // Around the outline (a great circle of the unit sphere): the moved rim goes in and out some
+  // 4-16 times (SIL_FREQUENCY 2.5 cells per radius puts ~2 pi 2.5 / 2 lattice crossings on it).
+  std::mt19937 rng(11);
+  double crossings = 0.0, kept = 0.0;
+  const int outlines = 200, steps = 720;
+  for (int k = 0; k < outlines; ++k) {
+    const glm::dvec3 a = randomDirection(rng);
+    const glm::dvec3 b = glm::normalize(glm::cross(a, randomDirection(rng))), c = glm::cross(a, b);
+    const uint32_t seed = uint32_t(rng());
+    bool above = false;
+    for (int s = 0; s <= steps; ++s) {
+      const double phi = 2.0 * 3.14159265358979323846 * s / steps;
+      const double v = outline::silhouetteNoise(b * std::cos(phi) + c * std::sin(phi), seed);
+      if (s > 0 && (v > 0.5) != above) crossings += 0.5;
+      above = v > 0.5;
+      // The share of the disc's area kept along this direction: rho^2 from 0 to 1 is the area.
+      for (int r = 0; r < 50; ++r) kept += outline::silhouetteCoverage((r + 0.5) / 50.0, v, outline::SIL_SOFTNESS, 1.0) / 50.0;
+    }
+  }
+  crossings /= outlines;
+  kept /= outlines * (steps + 1.0);
+  std::printf("billows per outline %.1f; disc area kept %.3f\n", crossings, kept);
+  EXPECT_GT(crossings, 4.0);
+  EXPECT_LT(crossings, 16.0);
+  // SIL_DEPTH 0.6 moves the rim in by 0.3 of the area for the mean noise (0.5), and the
+  // transition is centred on the rim: 0.7 kept.
+  EXPECT_NEAR(kept, 1.0 - 0.5 * outline::SIL_DEPTH, 0.03);
+  // The interior is never touched, the geometric rim never kept, and lower noise erodes more.
+  for (double v : {0.0, 0.3, 1.0}) {
+    const double deepest = 1.0 - outline::SIL_DEPTH;
+    EXPECT_EQ(outline::silhouetteCoverage(deepest, v, outline::SIL_SOFTNESS, 1.0), 1.0);
+    EXPECT_EQ(outline::silhouetteCoverage(deepest, v, outline::SIL_DEPTH, 0.3), 1.0);
+    EXPECT_FALSE(outline::silhouetteNear(deepest - 1e-9));
+    EXPECT_EQ(outline::silhouetteCoverage(1.0, v, outline::SIL_SOFTNESS, 1.0), 0.0);
+    EXPECT_EQ(outline::silhouetteCoverage(1.0, v, outline::SIL_DEPTH, 0.0), 0.0);
+  }
+  for (double e = 0.0; e < 1.0; e += 0.01)
+    EXPECT_LE(outline::silhouetteCoverage(1.0 - e, 0.2, outline::SIL_SOFTNESS, 1.0),
+              outline::silhouetteCoverage(1.0 - e, 0.6, outline::SIL_SOFTNESS, 1.0));
+  // A pixel wider than the softness widens the transition (no aliasing far away), up to SIL_DEPTH.
+  EXPECT_EQ(outline::silhouetteSoftness(0.0), outline::SIL_SOFTNESS);
+  EXPECT_NEAR(outline::silhouetteSoftness(0.1), outline::SIL_PIXELS * 0.2, 1e-12);
+  EXPECT_EQ(outline::silhouetteSoftness(10.0), outline::SIL_DEPTH);
+  EXPECT_EQ(outline::silhouetteDetail(0.1), 1.0);
+  EXPECT_EQ(outline::silhouetteDetail(0.5), 0.0);
+}
+
+// What a particle covers must not depend on the resolution it is drawn at: as the pixel grows
+// the billows give way to their mean and the transition widens about the rim, and the disc area
+// kept stays within kAreaDrift of the finest (a panorama and a cube map of one scene, drawn with
+// different pixel sizes, must show the same clouds: GoldenEnvironment.OpenExrsEnvmapTool...).
+TEST(Silhouette, TheAreaKeptDoesNotDependOnThePixelSize) {
+  constexpr double kAreaDrift = 0.03;
+  std::mt19937 rng(5);
+  std::vector<std::pair<uint32_t, glm::dvec3>> rays;
+  for (int i = 0; i < 4000; ++i) rays.push_back({uint32_t(rng()), randomDirection(rng)});
+  double finest = -1.0;
+  for (double pixel : {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0}) {
+    const double softness = outline::silhouetteSoftness(pixel), detail = outline::silhouetteDetail(pixel);
+    double kept = 0.0;
+    for (const auto& [seed, d] : rays) {
+      const double n = outline::silhouetteNoise(d, seed);
+      for (int r = 0; r < 100; ++r) kept += outline::silhouetteCoverage((r + 0.5) / 100.0, n, softness, detail) / 100.0;
+    }
+    kept /= double(rays.size());
+    if (finest < 0.0) finest = kept;
+    std::printf("pixel %.2f radii: area kept %.3f\n", pixel, kept);
+    EXPECT_NEAR(kept, finest, kAreaDrift) << pixel;
+  }
 }
 
 TEST(LightOcclusion, ParticlesShadowWhatIsBelowThemTowardsTheSun) {

@@ -251,6 +251,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
               p.axisY = glm::vec4(glm::vec3(up), float(rv));
               p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
               p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
+              p.column = glm::vec4(0.0f, 0.0f, float(key & 0xffffffu), 0.0f);  // z: the outline's noise seed (24 bits, exact)
               items.push_back({p, glm::length(relCentre), key});
             }
           }
@@ -421,7 +422,8 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
   for (size_t i = 0; i < particles.size(); ++i) {
     particles[i].extra.z = float(sun.toward[i]);
     particles[i].extra.w = float(sun.away[i]);
-    particles[i].column = glm::vec4(float(vertical.toward[i]), float(vertical.away[i]), 0.0f, 0.0f);
+    particles[i].column.x = float(vertical.toward[i]);
+    particles[i].column.y = float(vertical.away[i]);
   }
 }
 

@@ -180,7 +180,9 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.clipFromView2 = m[2];
   cf.clipFromView3 = m[3];
   cf.toSun = glm::vec4(glm::vec3(toSun), 0.9f);
-  cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, 0.0f);
+  // A particle-pass pixel's angle at the image centre (the outline's anti-aliasing width).
+  const double pixelAngle = 2.0 * view.tanHalfY / view.height * cs.quality.downscale;
+  cf.lut = glm::vec4(float(tables->scattering.minOpticalRadius), 1.0f, 0.0f, float(pixelAngle));
   cf.scatSize = glm::vec4(tables->scattering.size);
   cf.odSize = glm::vec4(tables->opticalDepth.size);
   // The flat layer: from 80 % of the particle cut-off (where the particles start fading) out

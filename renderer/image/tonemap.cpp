@@ -1,5 +1,7 @@
 #include "image/tonemap.hpp"
 
+#include "shared/prelude.h"
+
 #include "common/parallel.hpp"
 
 #include <algorithm>
@@ -11,16 +13,12 @@
 namespace cumulus::image {
 namespace {
 
-// "lowbias32" integer finaliser (C. Wellons): a bijection on 32 bits with good avalanche, so
-// neighbouring pixels get unrelated noise without any state.
-uint32_t mix32(uint32_t h) {
-  h ^= h >> 16;
-  h *= 0x7feb352du;
-  h ^= h >> 15;
-  h *= 0x846ca68bu;
-  h ^= h >> 16;
-  return h;
-}
+namespace hashing {
+CUMULUS_SHADER_TYPES(double)
+#include "lib/hash.glsl"
+}  // namespace hashing
+// Neighbouring pixels get unrelated dither without any state.
+uint32_t mix32(uint32_t h) { return hashing::hashLowbias32(h); }
 
 // Uniform in [0,1) from the top 24 bits (exactly representable as double).
 double unitFromHash(uint32_t h) { return double(h >> 8) * (1.0 / 16777216.0); }

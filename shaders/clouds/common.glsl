@@ -2,6 +2,8 @@
 // per-frame parameters and the atmosphere (for sunlight, skylight and aerial perspective).
 #include "lut/common.glsl"
 #include "lib/diffusion.glsl"
+#include "lib/hash.glsl"
+#include "lib/silhouette.glsl"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
 

@@ -71,7 +71,20 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     ParticleRay ray = particleRay(p, entry, normalize(dq), normalize(sunQ));
     Real density = ray.density;
     Vec2 s = ray.scattering;
+    // The outline broken into billows (lib/silhouette.glsl): near the rim the opacity falls to 0
+    // inside a noisy rim.
+    Real rho2 = dot(closest, closest);
+    Real pixelRadii = cloudFrame.lut.w * max(tMid, 0.0) * 3.0 / (p.axisX.w + p.axisY.w + p.axisZ.w);
+    Real softness = silhouetteSoftness(pixelRadii), detail = silhouetteDetail(pixelRadii);
+    Real outline = 1.0;
+    if (silhouetteNear(rho2)) {
+      Real n = detail > 0.0 ? silhouetteNoise(closest * inversesqrt(max(rho2, 1e-12)), UInt(p.column.z)) : 0.5;
+      outline = silhouetteCoverage(rho2, n, softness, detail);
+    }
     f.tau = sigma * density * (t1 - t0);
+    // On the opacity, not the optical depth: a chord of optical depth 20 would stay opaque down to
+    // a twentieth of its depth and the rim would alias.
+    if (outline < 1.0) f.tau = -log(1.0 - outline * (1.0 - exp(-f.tau)));
     Real opacity = 1.0 - exp(-f.tau);
     Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
     // Sunlight: the direct beam, shadowed by the occluders between the particle and the sun

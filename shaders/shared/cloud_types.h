@@ -21,7 +21,7 @@ struct CloudParticle {
   Vec4 axisY;     // xyz unit, the local vertical; w = radius in m
   Vec4 axisZ;     // xyz unit; w = radius in m
   Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z, w = optical depth of the other particles towards and away from the sun (the test medium: w is its source)
-  Vec4 column;    // x, y = optical depth of the other particles above and below (skylight, ground light); zw unused
+  Vec4 column;    // x, y = optical depth of the other particles above and below (skylight, ground light); z = seed of the outline's noise (lib/silhouette.glsl, an integer below 2^24); w unused
 };
 
 // The light reaching one particle and the air in front of it, evaluated once per particle
@@ -41,7 +41,7 @@ struct CloudFrameParams {
   Vec4 clipFromView2;
   Vec4 clipFromView3;
   Vec4 toSun;          // xyz unit towards the sun; w = g of the sun's phase
-  Vec4 lut;            // x = scattering optical radius of level 0, y = ambient scale, zw unused
+  Vec4 lut;            // x = scattering optical radius of level 0, y = ambient scale, z = 1: test medium, w = a particle-pass pixel's angle (rad)
   Vec4 scatSize;       // scattering LUT size
   Vec4 odSize;         // optical-depth LUT size
   // The distant flat layer (clouds/shafts.comp), taking over from the particles.

@@ -1,7 +1,8 @@
 // Lets one header or function body compile both as GLSL and as C++.
 //
 // Shared code is written against these names instead of GLSL's own types:
-//   Real Vec2 Vec3 Vec4 (floating point), IVec2 IVec3 IVec4 (integer), CUMULUS_FN (function prefix).
+//   Real Vec2 Vec3 Vec4 (floating point), IVec2 IVec3 IVec4 (integer), UInt (32-bit unsigned,
+//   wrapping), CUMULUS_FN (function prefix).
 // In GLSL they are float/vec*/ivec*. In C++ a namespace picks the precision with
 // CUMULUS_SHADER_TYPES(float) (the GPU's layout, for the structs shared with shaders) or
 // CUMULUS_SHADER_TYPES(double) (the double-precision CPU references), then includes the shared
@@ -14,6 +15,7 @@
 
 #ifdef __cplusplus
 #include <cmath>
+#include <cstdint>
 #include <glm/glm.hpp>
 #define CUMULUS_FN inline
 #define CUMULUS_SHADER_TYPES(R)            \
@@ -24,6 +26,7 @@
   using IVec2 = glm::ivec2;                 \
   using IVec3 = glm::ivec3;                 \
   using IVec4 = glm::ivec4;                 \
+  using UInt = uint32_t;                    \
   using namespace glm;                      \
   using std::sqrt; using std::exp; using std::acos; using std::asin; using std::cos; using std::sin; \
   using std::floor; using std::pow; using std::abs; using std::log; using std::log2; using std::exp2;  \
@@ -36,6 +39,7 @@
 #define IVec2 ivec2
 #define IVec3 ivec3
 #define IVec4 ivec4
+#define UInt uint
 #define CUMULUS_FN
 #endif
 

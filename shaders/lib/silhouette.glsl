@@ -1,0 +1,74 @@
+// A particle's outline broken into billows: per pixel, where the view ray passes near the rim of
+// the particle's unit sphere, its optical depth is scaled by silhouetteCoverage, which moves the
+// rim inwards by a noise on the sphere. Shared by the GPU and the CPU (see shared/prelude.h).
+//
+// Why per pixel: the optical-depth LUT holds the reference particle's density averaged along
+// each chord, and a cumulus particle is so thick (tau ~ 25 through the middle) that even a chord
+// grazing the rim is opaque; noise in the reference density only changes how dark the rim is,
+// never where it lies, so every particle's outline was a smooth ellipse and a cloud's edge a
+// chain of round puffs. Moving the rim itself needs the noise where the rim is seen.
+//
+// The rim is measured by e = 1 - rho^2, where rho is the distance of the ray's closest approach
+// to the centre (in radii): e = 0 on the geometric outline, 1 through the centre. The noise is
+// evaluated at the closest point's direction on the sphere, so the billows stay fixed to the
+// particle as the camera moves. Needs lib/hash.glsl.
+
+const Real SIL_FREQUENCY = 2.5;  // lattice cells per radius: about 8 billows around an outline
+const Real SIL_DETAIL = 2.7;     // the second octave's frequency over the first's (weight 1/3)
+// How far in the lowest noise moves the rim, in e: 0.6 is a rim at 0.63 of the radius. The mean
+// noise (0.5) moves it to e = 0.3 (0.84 of the radius), which keeps 0.7 of the disc's area at
+// any pixel size (silhouetteCoverage): the field's particle sizes allow for that.
+const Real SIL_DEPTH = 0.6;
+// The width in e over which the opacity rises, centred on the moved rim: at least SIL_SOFTNESS,
+// and a pixel and a half where a pixel spans more (far outlines must not alias), up to SIL_DEPTH
+// (twice the mean rim, so that the transition stays inside the geometric outline).
+const Real SIL_SOFTNESS = 0.04;
+const Real SIL_PIXELS = 1.5;
+
+// A lattice point's value in [0, 1).
+CUMULUS_FN Real silhouetteLattice(IVec3 c, UInt seed) {
+  UInt h = hashLowbias32(seed ^ hashLowbias32(UInt(c.x) ^ hashLowbias32(UInt(c.y) ^ hashLowbias32(UInt(c.z)))));
+  return Real(h >> 8) * (1.0 / 16777216.0);
+}
+
+// Value noise in [0, 1): the lattice values interpolated with a smooth (C1) fade.
+CUMULUS_FN Real silhouetteValueNoise(Vec3 p, UInt seed) {
+  Vec3 f = floor(p);
+  IVec3 c = IVec3(f);
+  Vec3 t = p - f;
+  t = t * t * (3.0 - 2.0 * t);
+  Real x00 = mix(silhouetteLattice(c, seed), silhouetteLattice(c + IVec3(1, 0, 0), seed), t.x);
+  Real x10 = mix(silhouetteLattice(c + IVec3(0, 1, 0), seed), silhouetteLattice(c + IVec3(1, 1, 0), seed), t.x);
+  Real x01 = mix(silhouetteLattice(c + IVec3(0, 0, 1), seed), silhouetteLattice(c + IVec3(1, 0, 1), seed), t.x);
+  Real x11 = mix(silhouetteLattice(c + IVec3(0, 1, 1), seed), silhouetteLattice(c + IVec3(1, 1, 1), seed), t.x);
+  return mix(mix(x00, x10, t.y), mix(x01, x11, t.y), t.z);
+}
+
+// The rim noise at a unit direction of the particle's frame, in [0, 1]: two octaves, their
+// narrower-than-uniform spread stretched back (x 1.6 about 0.5) and clamped.
+CUMULUS_FN Real silhouetteNoise(Vec3 onSphere, UInt seed) {
+  Vec3 p = onSphere * SIL_FREQUENCY;
+  Real n = (2.0 * silhouetteValueNoise(p, seed) + silhouetteValueNoise(p * SIL_DETAIL, seed + 1u)) / 3.0;
+  return clamp(0.5 + 1.6 * (n - 0.5), 0.0, 1.0);
+}
+
+// The transition's width in e for a pixel that spans pixelRadii of the particle's radius (its
+// angle x its distance / the radius): near the rim e = 1 - rho^2 changes by 2 rho drho, ~2 drho.
+CUMULUS_FN Real silhouetteSoftness(Real pixelRadii) { return clamp(SIL_PIXELS * 2.0 * pixelRadii, SIL_SOFTNESS, SIL_DEPTH); }
+
+// How much of the billowing a particle shows: all of it while a pixel spans under 0.15 of its
+// radius (the particle over 13 pixels across), none once a pixel spans 0.4 (5 pixels), where the
+// noise gives way to its mean (a plain ellipse with the same area) as billows cannot be drawn.
+CUMULUS_FN Real silhouetteDetail(Real pixelRadii) { return 1.0 - smoothstep(0.15, 0.4, pixelRadii); }
+
+// The factor on a ray's opacity for closest approach rho^2 (in radii squared), rim noise n, the
+// transition's width and the detail shown: 0 outside the moved rim, 1 inside it. The noise places
+// the rim between softness / 2 and SIL_DEPTH - softness / 2 and the transition is centred on it,
+// so it stays within e in [0, SIL_DEPTH] and the mean rim is SIL_DEPTH / 2 at any width.
+CUMULUS_FN Real silhouetteCoverage(Real rho2, Real n, Real softness, Real detail) {
+  Real rim = 0.5 * softness + (SIL_DEPTH - softness) * (1.0 - mix(0.5, n, detail));
+  return smoothstep(rim - 0.5 * softness, rim + 0.5 * softness, 1.0 - rho2);
+}
+
+// Whether a ray with closest approach rho^2 can be eroded at all (the noise is needed only then).
+CUMULUS_FN bool silhouetteNear(Real rho2) { return 1.0 - rho2 < SIL_DEPTH; }
