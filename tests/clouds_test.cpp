@@ -386,6 +386,48 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
   EXPECT_EQ(outline::silhouetteDetail(0.5), 0.0);
 }
 
+// The rim measure of a cut particle: the sphere's own where the base leaves the chord whole, the
+// base's rim where it shortens the chord to nothing, and the middle untouched from above.
+TEST(Silhouette, TheFlatBasesRimIsAnOutlineToo) {
+  const double cut = -0.4;
+  // The ray against the unit sphere cut at y = cut, as in clouds/shading.glsl: (measure, rho^2),
+  // or a negative measure when the ray misses the cut solid.
+  auto measure = [&](glm::dvec3 origin, glm::dvec3 dir) {
+    const double b = glm::dot(origin, dir), rho2 = glm::dot(origin, origin) - b * b;
+    if (rho2 >= 1.0) return glm::dvec2(-1.0, rho2);
+    const double half = std::sqrt(1.0 - rho2);
+    double t0 = -b - half, t1 = -b + half;
+    if (dir.y != 0.0) {
+      const double tc = (cut - origin.y) / dir.y;
+      if (dir.y > 0.0) t0 = std::max(t0, tc); else t1 = std::min(t1, tc);
+    } else if (origin.y < cut) {
+      return glm::dvec2(-1.0, rho2);
+    }
+    if (t1 <= t0) return glm::dvec2(-1.0, rho2);
+    return glm::dvec2(outline::silhouetteRim(rho2, (t1 - t0) / (2.0 * half)), rho2);
+  };
+  // Far above the base, and through the middle from straight above (the chord keeps 0.7 of the
+  // sphere's): the sphere's own measure, untouched in the middle.
+  EXPECT_NEAR(measure({0.0, 0.5, -5.0}, {0.0, 0.0, 1.0}).x, 0.75, 1e-9);
+  EXPECT_GE(measure({0.0, 5.0, 0.0}, {0.0, -1.0, 0.0}).x, outline::SIL_DEPTH);
+  // Looking 20 degrees up at the base across its far rim: rays that the base cuts short while
+  // they pass well inside the sphere (rho^2 < 0.5) are measured near the outline, 0.15 nearer
+  // than the sphere's measure at least; along the way the measure changes continuously.
+  const glm::dvec3 view(std::cos(0.349), std::sin(0.349), 0.0), across(view.y, -view.x, 0.0);
+  double previous = -1.0;
+  int nearTheBaseRim = 0;
+  for (double k = -1.5; k < 1.5; k += 0.005) {
+    const glm::dvec2 m = measure(-view * 5.0 + across * k, view);
+    if (m.x < 0.0) continue;
+    if (previous >= 0.0) {
+      EXPECT_LE(std::abs(m.x - previous), 0.05) << k;
+    }
+    previous = m.x;
+    if (m.y < 0.5 && m.x < 1.0 - m.y - 0.15) ++nearTheBaseRim;
+  }
+  EXPECT_GT(nearTheBaseRim, 3) << "the base's far rim is an outline";
+}
+
 // What a particle covers must not depend on the resolution it is drawn at: as the pixel grows
 // the billows give way to their mean and the transition widens about the rim, and the disc area
 // kept stays within kAreaDrift of the finest (a panorama and a cube map of one scene, drawn with

@@ -45,17 +45,19 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
   Real disc = a * (1.0 - dot(closest, closest));
   if (disc <= 0.0) return f;
   Real halfChord = sqrt(disc) / a;
-  Real t0 = tMid - halfChord, t1 = tMid + halfChord;
-  t0 = max(t0, 0.0);  // the camera may be inside the particle
+  // The chord of the cut solid (sphere and flat base), then what the camera and the ground let
+  // be seen of it.
+  Real t0Solid = tMid - halfChord, t1Solid = tMid + halfChord;
   // Flat base: keep the part of the chord above the cut plane y = extra.y of the unit sphere.
   Real cut = p.extra.y;
   if (abs(dq.y) > 1e-9) {
     Real tc = (cut - q.y) / dq.y;
-    if (dq.y > 0.0) t0 = max(t0, tc); else t1 = min(t1, tc);
+    if (dq.y > 0.0) t0Solid = max(t0Solid, tc); else t1Solid = min(t1Solid, tc);
   } else if (q.y < cut) {
     return f;
   }
-  t1 = min(t1, ground);
+  Real t0 = max(t0Solid, 0.0);  // the camera may be inside the particle
+  Real t1 = min(t1Solid, ground);
   if (t1 <= t0) return f;
   Real sigma = p.centre_m.w;
   if (cloudFrame.lut.z > 0.5) {
@@ -71,14 +73,15 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     ParticleRay ray = particleRay(p, entry, normalize(dq), normalize(sunQ));
     Real density = ray.density;
     Vec2 s = ray.scattering;
-    // The outline broken into billows (lib/silhouette.glsl): near the rim the opacity falls to 0
-    // inside a noisy rim.
-    Real rho2 = dot(closest, closest);
+    // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
+    // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
+    Real rho2 = 1.0 - silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
     Real pixelRadii = cloudFrame.lut.w * max(tMid, 0.0) * 3.0 / (p.axisX.w + p.axisY.w + p.axisZ.w);
     Real softness = silhouetteSoftness(pixelRadii), detail = silhouetteDetail(pixelRadii);
     Real outline = 1.0;
     if (silhouetteNear(rho2)) {
-      Real n = detail > 0.0 ? silhouetteNoise(closest * inversesqrt(max(rho2, 1e-12)), UInt(p.column.z)) : 0.5;
+      Vec3 middle = q + dq * (0.5 * (t0Solid + t1Solid));
+      Real n = detail > 0.0 ? silhouetteNoise(middle * inversesqrt(max(dot(middle, middle), 1e-12)), UInt(p.column.z)) : 0.5;
       outline = silhouetteCoverage(rho2, n, softness, detail);
     }
     f.tau = sigma * density * (t1 - t0);

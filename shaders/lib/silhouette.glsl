@@ -70,5 +70,13 @@ CUMULUS_FN Real silhouetteCoverage(Real rho2, Real n, Real softness, Real detail
   return smoothstep(rim - 0.5 * softness, rim + 0.5 * softness, 1.0 - rho2);
 }
 
+// How near the outline of a particle's cut solid a ray passes, as e in [0, 1] (0 on it): for the
+// sphere, e = 1 - rho^2 of the ray's closest approach rho (in radii). Where the flat base cuts
+// the chord to under half of the sphere's (`chordLeft`, the share left), as at the base's far
+// edge seen from below, the solid's outline is the base's rim and rho does not show it: there e
+// is at most twice the share left, so the base's rim billows too and is not a smooth, aliased
+// arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
+CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
+
 // Whether a ray with closest approach rho^2 can be eroded at all (the noise is needed only then).
 CUMULUS_FN bool silhouetteNear(Real rho2) { return 1.0 - rho2 < SIL_DEPTH; }
