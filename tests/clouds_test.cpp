@@ -524,6 +524,8 @@ TEST(LightOcclusion, SmoothsShadowsOverNeighboursBesideEachOther) {
   std::vector<lut::gpu::CloudParticle> ps = {sphereAt({0, 1000, 0}, r, sigma), sphereAt({180, 1000, 0}, r, sigma),
                                              sphereAt({0, 1700, 0}, 100.0f, sigma)};
   computeLightOcclusion(ps, {0, 1, 0}, 600.0);
+  // Each takes the other's depth with weight exp(-180 / 200) = 0.41 against its own 2 (17 %);
+  // at least 5 % of the difference must move, whatever the tapers do at the edges.
   EXPECT_LT(ps[0].extra.z, raw0 - 0.05 * (raw0 - raw1));
   EXPECT_GT(ps[1].extra.z, raw1 + 0.05 * (raw0 - raw1));
   EXPECT_GT(ps[0].extra.z, ps[1].extra.z);

@@ -23,6 +23,8 @@ constexpr double kJitter = 0.8;
 // A particle's extinction rises from 0 over this much coverage (or interior) above the
 // threshold where it appears.
 constexpr double kFadeIn = 0.12;
+// A cell is split into at most kMaxSplit x kMaxSplit sub-cells (Quality::largestCell_m).
+constexpr int kMaxSplit = 4;
 // Horizontal radius in cells of a full-size particle: 0.63-1.04 (x 1.15 of the 0.55-0.9 range),
 // so that neighbours overlap into one body.
 constexpr double kRadiusScale = 1.15;
@@ -50,7 +52,7 @@ Result<Quality> qualityPreset(const std::string& name) {
     q.cellsPerSide = 12;
     q.layersPerCell = 1;
     q.cutoffDistance_m = 30000.0;
-    q.largestCell_m = 2400.0;
+    q.largestCell_m = 3200.0;  // its largest cells: no split (draft is for speed)
     q.downscale = 4;
   } else if (name == "normal") {
     // the defaults
@@ -155,7 +157,13 @@ double flatLayerOpticalThickness(const CloudSettings& s) {
   return kSigmaBase_per_m * s.density * kMeanChordDensity * s.thickness_m;
 }
 
-double ringWeight(const Quality& q, int ring, double d, double distance) {
+double cutoffFade(const Quality& q, double distance) {
+  return 1.0 - smoothstep(0.8 * q.cutoffDistance_m, q.cutoffDistance_m, distance);
+}
+
+namespace {
+// ringWeight without the cut-off fade.
+double ringHandOver(const Quality& q, int ring, double d) {
   auto half = [&](int k) { return 0.5 * q.cellsPerSide * q.innerCellSize_m * std::pow(2.0, k); };
   auto cell = [&](int k) { return q.innerCellSize_m * std::pow(2.0, k); };
   double w = 1.0;
@@ -169,8 +177,12 @@ double ringWeight(const Quality& q, int ring, double d, double distance) {
     const double outer = half(ring) - 0.5 * cell(ring + 1);
     w *= 1.0 - smoothstep(outer - cell(ring + 1), outer, d);
   }
-  w *= 1.0 - smoothstep(0.8 * q.cutoffDistance_m, q.cutoffDistance_m, distance);
   return w;
+}
+}  // namespace
+
+double ringWeight(const Quality& q, int ring, double d, double distance) {
+  return ringHandOver(q, ring, d) * cutoffFade(q, distance);
 }
 
 std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm::dvec3 cam) {
@@ -190,21 +202,24 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
     const double c = q.innerCellSize_m * std::pow(2.0, ring);
     // Snapped to twice the cell size, so the next ring's cells align with this ring's square.
     const glm::dvec2 centre = glm::round(glm::dvec2(cam.x, cam.z) / (2.0 * c)) * (2.0 * c);
-    const int sub = c > q.largestCell_m ? std::min(4, int(std::lround(c / q.largestCell_m))) : 1;
+    const int sub = c > q.largestCell_m ? std::min(kMaxSplit, int(std::ceil(c / q.largestCell_m - 1e-9))) : 1;
     const double sc = c / sub;
     for (int j = -n / 2; j < n / 2; ++j)
       for (int i = -n / 2; i < n / 2; ++i) {
         const glm::dvec2 cellCentre = centre + (glm::dvec2(i, j) + 0.5) * c;
         const glm::dvec2 rel = cellCentre - glm::dvec2(cam.x, cam.z);
         const double cheb = std::max(std::abs(rel.x), std::abs(rel.y));
-        const double dist = glm::length(rel);
-        const double w = ringWeight(q, ring, cheb, dist);
-        if (w <= 0.0) continue;
+        const double handOver = ringHandOver(q, ring, cheb);
+        if (handOver <= 0.0) continue;
         // A cell larger than largestCell_m is split: each sub-cell samples the field and gets its
         // own particles (cloud-sized far away too), with the cell's ring weight.
         for (int sj = 0; sj < sub; ++sj)
           for (int si = 0; si < sub; ++si) {
             const glm::dvec2 subCentre = cellCentre + (glm::dvec2(si, sj) + 0.5 - 0.5 * sub) * sc;
+            // The cut-off fade at the sub-cell's own distance (a 4.8 km cell's sub-cells lie up to
+            // 1.7 km from its centre); the ring hand-over stays the cell's.
+            const double w = handOver * cutoffFade(q, glm::length(subCentre - glm::dvec2(cam.x, cam.z)));
+            if (w <= 0.0) continue;
             const CoverageSample cs = field.sample(subCentre);
             const double cov = cs.coverage;
             if (cov < 0.02) continue;
@@ -242,7 +257,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
               // A particle fades in with its layer's coverage (and an upper one with the interior)
               // instead of appearing at full extinction where they cross their thresholds: the
               // advected field moves those crossings over the fixed cells as time goes on.
-              const double presence = smoothstep(0.02, kFadeIn, layerCov) *
+              const double presence = smoothstep(0.02, 0.02 + kFadeIn, layerCov) *
                                       (layer > 0 ? smoothstep(kUpperLayerInterior * layer, kUpperLayerInterior * layer + kFadeIn, cs.interior) : 1.0);
               const double sigma_per_m =
                   kSigmaBase_per_m * s.density * w * presence * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
@@ -251,7 +266,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
               p.axisY = glm::vec4(glm::vec3(up), float(rv));
               p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
               p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
-              p.column = glm::vec4(0.0f, 0.0f, float(key & 0xffffffu), 0.0f);  // z: the outline's noise seed (24 bits, exact)
+              p.column = glm::vec4(0.0f, 0.0f, float(mix(key + 6) & 0xffffffu), 0.0f);  // z: the outline's noise seed (24 bits, exact)
               items.push_back({p, glm::length(relCentre), key});
             }
           }
@@ -307,14 +322,15 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
     const uint32_t* begin() const { return first; }
     const uint32_t* end() const { return last; }
   };
-  // Every particle is listed in the tiles its bounding square, widened by margin_m, overlaps.
   struct Lists {
     std::vector<uint32_t> offsets, entries;
     TileList at(size_t t) const { return {entries.data() + offsets[t], entries.data() + offsets[t + 1]}; }
   };
-  auto buildLists = [&](double margin_m) {
+  // Every particle is listed in the tiles its bounding square, widened by marginRadii of its
+  // radius, overlaps.
+  auto buildLists = [&](double marginRadii) {
     auto tileRange = [&](size_t i, int& u0, int& u1, int& v0, int& v1) {
-      const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius + margin_m;
+      const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v), r = info[i].radius * (1.0 + marginRadii);
       u0 = std::clamp(int((pu - r - minU) / su), 0, nu - 1), u1 = std::clamp(int((pu + r - minU) / su), 0, nu - 1);
       v0 = std::clamp(int((pv - r - minV) / sv), 0, nv - 1), v1 = std::clamp(int((pv + r - minV) / sv), 0, nv - 1);
     };
@@ -377,17 +393,19 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
     toward[i] = columnDepth(i, true);
     away[i] = columnDepth(i, false);
   });
-  // Smoothing over the neighbours beside each particle (within 1.5 x their summed radii, and
-  // less than half of that apart along the sun), weighted by extinction and closeness: soft
-  // shadow edges instead of per-particle steps. In optical depth, so that a deep column stays
+  // Smoothing over the neighbours beside each particle (within 1.5 x their summed radii and
+  // twice the neighbour's radius across the light, and less than half of the summed radii apart
+  // along the sun), weighted by extinction and closeness: soft shadow edges instead of
+  // per-particle steps. In optical depth, so that a deep column stays
   // deep; a neighbour above or below along the sun is left out, as its depth includes this
   // particle's own chord (averaging it in would make the particle shadow itself). Every limit
   // tapers to 0 rather than cutting: radii and extinctions change smoothly with the wind and
-  // time, and so must the light. The neighbours come from lists widened by a tile: one whose
-  // centre lies within its radius plus a tile of i's across the light (in u and v) is in i's
-  // list wherever the tile grid falls, so the taper there keeps the grid (which follows the
-  // particles' extent) out of the result.
-  const Lists near = buildLists(tileSize_m);
+  // time, and so must the light. The neighbours come from lists in which each particle is
+  // widened to twice its radius: one whose centre lies within twice its own radius of i's across
+  // the light (in u and v) is in i's list wherever the tile grid falls, so the taper there keeps
+  // the grid (which follows the particles' extent) and the tile size out of the result. Beside
+  // a neighbour of the same size that reach (2 r) lies inside the distance taper's (3 r).
+  const Lists near = buildLists(1.0);
   parallelFor(int(n), [&](int k) {
     const size_t i = size_t(k);
     const double pu = glm::dot(info[i].c, u), pv = glm::dot(info[i].c, v);
@@ -397,8 +415,7 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
       if (j == i) continue;
       const glm::dvec3 rel = info[j].c - info[i].c;
       const double d = glm::length(rel), reach = info[i].radius + info[j].radius;
-      const double across =
-          std::max(std::abs(glm::dot(rel, u)), std::abs(glm::dot(rel, v))) / (info[j].radius + tileSize_m);
+      const double across = std::max(std::abs(glm::dot(rel, u)), std::abs(glm::dot(rel, v))) / (2.0 * info[j].radius);
       const double taper = (1.0 - smoothstep(1.0 * reach, 1.5 * reach, d)) *
                            (1.0 - smoothstep(0.3 * reach, 0.5 * reach, std::abs(info[j].depth - info[i].depth))) *
                            (1.0 - smoothstep(0.7, 1.0, across));

@@ -19,9 +19,10 @@ struct Quality {
   int cellsPerSide = 16;          // of each ring's square (a multiple of 4)
   int layersPerCell = 2;          // stacked particles per cell
   double cutoffDistance_m = 40000.0;  // particles fade out over the last 20 % of it
-  // Cells of the outer rings larger than this are split into up to 4 x 4 sub-cells, each with
-  // its own particles: a cumulus is 1-2 km across whatever its distance, and a particle as wide
-  // as a 4.8 km cell but only as tall as the layer reads as a flat lens on the horizon.
+  // Cells of the outer rings larger than this are split into up to 4 x 4 sub-cells no larger
+  // than it (beyond 4 x 4 they stay larger: high's 6.4 km ring gets 1.6 km), each with its own
+  // particles: a cumulus is 1-2 km across whatever its distance, and a particle as wide as a
+  // 4.8 km cell but only as tall as the layer reads as a flat lens on the horizon.
   double largestCell_m = 1200.0;
   int downscale = 2;              // particles drawn at 1/downscale of the output resolution (1, 2, 4)
 };
@@ -132,5 +133,7 @@ inline constexpr double kDiffusionAsymmetry = 0.85;
 // Chebyshev distance d_m: 1 inside the ring's own band, ramping against the neighbouring rings
 // (so that crossing a ring boundary never pops), and to 0 at the cut-off distance.
 double ringWeight(const Quality& q, int ring, double chebyshev_m, double distance_m);
+// The cut-off part of that weight: 1 to 80 % of the cut-off distance, then down to 0 at it.
+double cutoffFade(const Quality& q, double distance_m);
 
 }  // namespace cumulus::clouds

@@ -21,7 +21,7 @@ CUMULUS_SHADER_TYPES(double)
 uint32_t mix32(uint32_t h) { return hashing::hashLowbias32(h); }
 
 // Uniform in [0,1) from the top 24 bits (exactly representable as double).
-double unitFromHash(uint32_t h) { return double(h >> 8) * (1.0 / 16777216.0); }
+double unitFromHash(uint32_t h) { return hashing::hashUnit24(h); }
 
 }  // namespace
 

@@ -11,3 +11,6 @@ CUMULUS_FN UInt hashLowbias32(UInt x) {
   x ^= x >> 16;
   return x;
 }
+
+// A hash's top 24 bits as a number in [0, 1) (exact in float and double).
+CUMULUS_FN Real hashUnit24(UInt h) { return Real(h >> 8) * (1.0 / 16777216.0); }

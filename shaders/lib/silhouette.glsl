@@ -13,11 +13,12 @@
 // evaluated at the closest point's direction on the sphere, so the billows stay fixed to the
 // particle as the camera moves. Needs lib/hash.glsl.
 
-const Real SIL_FREQUENCY = 2.5;  // lattice cells per radius: about 8 billows around an outline
+const Real SIL_FREQUENCY = 2.5;  // lattice cells per radius: about 6 billows around an outline
 const Real SIL_DETAIL = 2.7;     // the second octave's frequency over the first's (weight 1/3)
 // How far in the lowest noise moves the rim, in e: 0.6 is a rim at 0.63 of the radius. The mean
 // noise (0.5) moves it to e = 0.3 (0.84 of the radius), which keeps 0.7 of the disc's area at
-// any pixel size (silhouetteCoverage): the field's particle sizes allow for that.
+// any pixel size (silhouetteCoverage). The particle sizes were not raised to make up for it
+// (fragments cost), and the shadows (light occlusion, shaft map) still see whole ellipsoids.
 const Real SIL_DEPTH = 0.6;
 // The width in e over which the opacity rises, centred on the moved rim: at least SIL_SOFTNESS,
 // and a pixel and a half where a pixel spans more (far outlines must not alias), up to SIL_DEPTH
@@ -28,7 +29,7 @@ const Real SIL_PIXELS = 1.5;
 // A lattice point's value in [0, 1).
 CUMULUS_FN Real silhouetteLattice(IVec3 c, UInt seed) {
   UInt h = hashLowbias32(seed ^ hashLowbias32(UInt(c.x) ^ hashLowbias32(UInt(c.y) ^ hashLowbias32(UInt(c.z)))));
-  return Real(h >> 8) * (1.0 / 16777216.0);
+  return hashUnit24(h);
 }
 
 // Value noise in [0, 1): the lattice values interpolated with a smooth (C1) fade.
