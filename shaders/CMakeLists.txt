@@ -13,6 +13,7 @@ set(CUMULUS_SHADER_SOURCES
   test/fill.comp
   test/spin.comp
   lut/lookup_test.comp
+  clouds/silhouette_test.comp
   lut/particle.comp
   clouds/particles.vert
   clouds/particles.frag

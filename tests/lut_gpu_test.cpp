@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <span>
+#include <string_view>
 #include <glm/gtc/packing.hpp>
 
 #include "gpu_fixture.hpp"
@@ -10,6 +12,7 @@
 #include "lut/cloud_lut_gpu.hpp"
 #include "lut/noise.hpp"
 #include "lut/particle_lib.hpp"
+#include "clouds/silhouette_lib.hpp"
 
 namespace cumulus::lut {
 namespace {
@@ -26,6 +29,28 @@ CloudLutTables roundedToHalf(CloudLutTables t) {
   for (auto& v : t.scattering.single) v = h(v);
   for (auto& v : t.scattering.multiple) v = h(v);
   return t;
+}
+
+// Runs a test compute shader with one invocation per query (64 per group) and reads back its
+// vec4 results from `results`.
+std::vector<glm::vec4> runQueries(std::string_view shader, std::span<const vk::BindingDecl> decls,
+                                  std::span<const vk::Bind> binds, const vk::Buffer& results, size_t count) {
+  auto prog = vk::Program::compute(gpu(), shader, decls, 0);
+  EXPECT_TRUE(prog.ok()) << prog.error().message;
+  auto arena = vk::DescriptorArena::create(gpu(), 1);
+  EXPECT_TRUE(arena.ok());
+  if (!prog.ok() || !arena.ok()) return {};
+  auto set = arena->set(gpu(), *prog, binds);
+  EXPECT_TRUE(set.ok());
+  if (!set.ok()) return {};
+  EXPECT_TRUE(gpu().submitAndWait([&](VkCommandBuffer cmd) {
+                     vk::dispatch(cmd, *prog, *set, nullptr, 0, {uint32_t(count), 1, 1}, {64, 1, 1});
+                   }).ok());
+  auto out = results.readback(gpu());
+  EXPECT_TRUE(out.ok());
+  std::vector<glm::vec4> r(count);
+  if (out.ok() && out->size() >= count * sizeof(glm::vec4)) std::memcpy(r.data(), out->data(), count * sizeof(glm::vec4));
+  return r;
 }
 
 TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
@@ -54,22 +79,11 @@ TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
                                    {CLOUD_BINDING_SCAT, kSampled},
                                    {CLOUD_BINDING_QUERIES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                    {CLOUD_BINDING_RESULTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
-  auto prog = vk::Program::compute(gpu(), "lut/lookup_test.comp", decls, 0);
-  ASSERT_TRUE(prog.ok()) << prog.error().message;
-  auto arena = vk::DescriptorArena::create(gpu(), 1);
-  ASSERT_TRUE(arena.ok());
   const vk::Bind binds[] = {vk::Bind::sampled(CLOUD_BINDING_OD, tex->opticalDepth(), tex->opticalDepthSampler()),
                             vk::Bind::sampled(CLOUD_BINDING_SCAT, tex->scattering(), tex->scatteringSampler()),
                             vk::Bind::buffer_(CLOUD_BINDING_QUERIES, *qbuf), vk::Bind::buffer_(CLOUD_BINDING_RESULTS, *rbuf)};
-  auto set = arena->set(gpu(), *prog, binds);
-  ASSERT_TRUE(set.ok());
-  ASSERT_TRUE(gpu().submitAndWait([&](VkCommandBuffer cmd) {
-                     vk::dispatch(cmd, *prog, *set, nullptr, 0, {uint32_t(queries.size()), 1, 1}, {64, 1, 1});
-                   }).ok());
-  auto out = rbuf->readback(gpu());
-  ASSERT_TRUE(out.ok());
-  std::vector<glm::vec4> results(queries.size());
-  std::memcpy(results.data(), out->data(), out->size());
+  const std::vector<glm::vec4> results = runQueries("lut/lookup_test.comp", decls, binds, *rbuf, queries.size());
+  ASSERT_EQ(results.size(), queries.size());
 
   // Hardware filtering computes its weights in fixed point (Vulkan requires >= 4 sub-texel
   // bits; lavapipe has 8): an interpolated value may be off by ~1/256 of the step between the
@@ -93,6 +107,44 @@ TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
   EXPECT_LT(worstOd, kFilterFraction * odMax);
   EXPECT_LT(worstSs, kFilterFraction * ssMax);
   EXPECT_LT(worstMs, kFilterFraction * msMax);
+}
+
+// The particles' billowed outlines are the same on the GPU as in the CPU's double precision:
+// the lattice hash is integer (exact), so only the float interpolation differs, by a few float
+// ulps of the [0, 1] noise (kNoiseUlps), unless a point falls within float rounding of a lattice
+// plane, where the noise is continuous anyway.
+TEST_F(LutGpu, OutlineNoiseMatchesTheCpu) {
+  Pcg32 rng(9);
+  std::vector<glm::vec4> queries;
+  for (int i = 0; i < 4096; ++i) {
+    glm::dvec3 d(2.0 * rng.uniform() - 1.0, 2.0 * rng.uniform() - 1.0, 2.0 * rng.uniform() - 1.0);
+    if (glm::length(d) < 1e-3) continue;
+    d = glm::normalize(d);
+    queries.emplace_back(glm::vec3(d), float(uint32_t(rng.uniform() * 16777215.0)));
+  }
+  const size_t bytes = queries.size() * sizeof(glm::vec4);
+  auto qbuf = vk::Buffer::create(gpu(), bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal);
+  auto rbuf = vk::Buffer::create(gpu(), bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal);
+  ASSERT_TRUE(qbuf.ok() && rbuf.ok());
+  ASSERT_TRUE(qbuf->upload(gpu(), queries.data(), bytes).ok());
+  const vk::BindingDecl decls[] = {{CLOUD_BINDING_QUERIES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                   {CLOUD_BINDING_RESULTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
+  const vk::Bind binds[] = {vk::Bind::buffer_(CLOUD_BINDING_QUERIES, *qbuf), vk::Bind::buffer_(CLOUD_BINDING_RESULTS, *rbuf)};
+  const std::vector<glm::vec4> results = runQueries("clouds/silhouette_test.comp", decls, binds, *rbuf, queries.size());
+  ASSERT_EQ(results.size(), queries.size());
+  constexpr double kNoiseUlps = 64.0 * 1.2e-7;
+  double worstNoise = 0.0, worstCoverage = 0.0;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    const double n = clouds::outline::silhouetteNoise(glm::dvec3(glm::vec3(queries[i])), uint32_t(queries[i].w));
+    worstNoise = std::max(worstNoise, std::abs(double(results[i].x) - n));
+    const double c = clouds::outline::silhouetteCoverage(0.7, n, clouds::outline::SIL_SOFTNESS, 1.0);
+    worstCoverage = std::max(worstCoverage, std::abs(double(results[i].y) - c));
+  }
+  std::printf("outline noise, GPU vs CPU over %zu directions: noise %.3g, coverage %.3g\n", queries.size(), worstNoise,
+              worstCoverage);
+  EXPECT_LT(worstNoise, kNoiseUlps);
+  // The coverage's slope is at most 1.5 / SIL_SOFTNESS x SIL_DEPTH per unit of noise.
+  EXPECT_LT(worstCoverage, kNoiseUlps * 1.5 / clouds::outline::SIL_SOFTNESS * clouds::outline::SIL_DEPTH + 1e-6);
 }
 
 TEST_F(LutGpu, ParticleRenderMatchesTheCpuPath) {
