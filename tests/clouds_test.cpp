@@ -199,14 +199,16 @@ lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
 // Henyey-Greenstein phase function of asymmetry g: the fractions of the beam's photons that leave
 // through the lit side (R) and through the other (T), by Monte Carlo.
 // With `diffuse`, the light arrives from the whole hemisphere instead (cosine-weighted, as from
-// a uniform sky).
-std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint64_t seed, bool diffuse = false) {
+// a uniform sky); `mu0` is the beam's direction cosine into the slab otherwise (tau is then the
+// slab's depth along its normal).
+std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint64_t seed, bool diffuse = false,
+                                         double mu0 = 1.0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   int reflected = 0, transmitted = 0;
   for (int n = 0; n < photons; ++n) {
     // Optical depth below the lit side; direction cosine into the slab.
-    double z = 0.0, mu = diffuse ? std::sqrt(1.0 - u01(rng)) : 1.0;
+    double z = 0.0, mu = diffuse ? std::sqrt(1.0 - u01(rng)) : mu0;
     for (;;) {
       z += mu * -std::log(1.0 - u01(rng));
       if (z < 0.0) { ++reflected; break; }
@@ -257,6 +259,29 @@ TEST(Diffusion, SlabMatchesMonteCarlo) {
     std::printf("slab tau %.0f: two-stream R %.3f T %.3f, Monte Carlo R %.3f T %.3f\n", tau,
                 ref::diffuseFluxes(0.0, tau, g).y, ref::diffuseFluxes(tau, 0.0, g).x + std::exp(-tau), R, T);
   }
+}
+
+// A layer-wide cloud lit by a low sun: the slab along the sun (depth over mu0) transmits about
+// the share of the beam that a slab of that depth lit at an angle does, and per unit area of the
+// layer's base it carries mu0 of the beam's flux, which slabExitFactor gives. Measured
+// (two-stream / Monte Carlo, transmitted share): mu0 0.5: 0.56/0.54, 0.24/0.26, 0.10/0.11 at
+// vertical depth 5, 20, 60; mu0 0.25: 0.39/0.39, 0.14/0.19, 0.05/0.08. A tower whose column
+// along the sun is short against its height keeps the beam's flux.
+TEST(Diffusion, ObliqueSlabMatchesMonteCarlo) {
+  const double g = 0.85;
+  constexpr double kObliqueShare = 0.06;  // worst 0.053 (mu0 0.25, depth 20) + Monte Carlo noise
+  for (double mu0 : {0.5, 0.25}) {
+    for (double tau : {5.0, 20.0, 60.0}) {
+      const double slant = tau / mu0;
+      const double beamShare = ref::diffuseFluxes(slant, 0.0, g).x + std::exp(-slant);
+      const double perLayerArea = beamShare * ref::slabExitFactor(mu0, slant, tau);
+      EXPECT_NEAR(perLayerArea, mu0 * beamShare, 1e-12) << "a slab: mu0 of the beam's flux";
+      const double T = monteCarloSlab(tau, g, 20000, 13, false, mu0).second;
+      EXPECT_NEAR(perLayerArea / mu0, T, kObliqueShare) << mu0 << " " << tau;
+    }
+  }
+  EXPECT_NEAR(ref::slabExitFactor(0.5, 2.0, 40.0), 1.0 - 0.5 * 0.025, 1e-12) << "a tower keeps nearly all";
+  EXPECT_EQ(ref::slabExitFactor(1.0, 30.0, 30.0), 1.0) << "a high sun changes nothing";
 }
 
 TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {

@@ -445,21 +445,55 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
   EXPECT_GT(darker, kWidth * kHeight / 200) << "shaded bases darker than the sky";
 }
 
+// Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
+// column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
+// they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
+// be at least kEdgesOverBases times the darkest 10 %. Measured 2.76; without the factor 2.40.
+TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
+  constexpr double kEdgesOverBases = 2.6;
+  RenderRequest req = loadScene("default");
+  const image::FloatImage img = render(req);
+  RenderRequest clear = req;
+  clear.clouds.coverage = 0.0;
+  const image::FloatImage sky = render(clear);
+  std::vector<double> cloud;
+  for (int y = 0; y < kHeight / 2; ++y)
+    for (int x = 0; x < kWidth; ++x) {
+      const double c = luminance(at(img, x, y));
+      if (c > 1.5 * luminance(at(sky, x, y))) cloud.push_back(c);
+    }
+  ASSERT_GT(cloud.size(), size_t(kWidth * kHeight / 10));
+  std::sort(cloud.begin(), cloud.end());
+  const double bases = cloud[cloud.size() / 10], edges = cloud[cloud.size() - 1 - cloud.size() / 10];
+  std::printf("cloud pixels %zu: brightest 10 %% %.3f, darkest 10 %% %.3f, ratio %.2f\n", cloud.size(), edges, bases, edges / bases);
+  EXPECT_GT(edges, kEdgesOverBases * bases);
+}
+
 TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
-  // Thick cumulus tops reflect most of the sunlight (a two-stream slab of optical depth 20-60
-  // reflects 0.6-0.8), the ground seen between them much less through the haze. Seen from above,
-  // the brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGaps times
-  // its darkest 5 % (gaps). Measured 3.6; shading each particle as an isolated sphere, without
-  // the light diffusing through the cloud, gave 1.8.
-  constexpr double kTopsOverGaps = 2.5;
-  const image::FloatImage img = render(loadScene("clouds_above"));
+  // Thick cumulus tops reflect most of the sunlight (a slab of vertical optical depth ~36 at the
+  // sun's 35 degrees reflects ~0.8 of what reaches a unit of its area, Diffusion.Oblique...), the
+  // ground (albedo 0.3) gets the same per unit area: seen from above through the haze, the
+  // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
+  // the median of the same pixels with no clouds. Measured 2.24; without the light diffusing
+  // through the cloud 1.06; with the diffuse light taken per unit area across the beam instead
+  // of the cloud's (no slabExitFactor) 3.39.
+  constexpr double kTopsOverGround = 1.8;
+  RenderRequest req = loadScene("clouds_above");
+  const image::FloatImage img = render(req);
   ASSERT_FALSE(img.empty());
-  std::vector<double> lum;
+  req.clouds.coverage = 0.0;
+  const image::FloatImage clear = render(req);
+  std::vector<double> lum, ground;
   for (int y = kHeight / 2; y < kHeight; ++y)
-    for (int x = 0; x < kWidth; ++x) lum.push_back(luminance(at(img, x, y)));
+    for (int x = 0; x < kWidth; ++x) {
+      lum.push_back(luminance(at(img, x, y)));
+      ground.push_back(luminance(at(clear, x, y)));
+    }
   std::sort(lum.begin(), lum.end());
-  const double gaps = lum[lum.size() / 20], tops = lum[lum.size() - 1 - lum.size() / 20];
-  EXPECT_GT(tops, kTopsOverGaps * gaps) << "tops " << tops << ", gaps " << gaps;
+  std::sort(ground.begin(), ground.end());
+  const double tops = lum[lum.size() - 1 - lum.size() / 20], median = ground[ground.size() / 2];
+  std::printf("seen from above: tops %.3f, the ground without clouds %.3f, ratio %.2f\n", tops, median, tops / median);
+  EXPECT_GT(tops, kTopsOverGround * median) << "tops " << tops << ", ground " << median;
 }
 
 TEST(GoldenClouds, CumulusLayer) {

@@ -69,3 +69,17 @@ CUMULUS_FN Vec2 distancesToUnitSphere(Vec3 p, Vec3 d) {
   r.y = max((root + b) / a, 0.0);
   return r;
 }
+
+// The part of the diffuse light a cloud sends out per unit area of its surface, for the fluxes
+// above, which are per unit area across the sun's beam. For a cloud as wide as a layer (a slab
+// whose depth along the sun is its vertical depth over mu0, the sine of the sun's elevation) the
+// light that one beam's cross-section brings in leaves through 1 / mu0 as much of the slab's
+// top and base, so its flux there is mu0 x the beam's (a Monte Carlo of oblique slabs,
+// Diffusion.ObliqueSlabMatchesMonteCarlo); a tower lit through its side has a column along the
+// sun much shorter than its height over mu0, and keeps the beam's flux. Between the two the
+// factor follows mu0 tauSun / tauVertical (1 for a slab, towards 0 for a tower), clamped.
+CUMULUS_FN Real slabExitFactor(Real mu0, Real tauSunColumn, Real tauVerticalColumn) {
+  Real m = clamp(mu0, 0.05, 1.0);
+  Real slab = clamp(m * tauSunColumn / max(tauVerticalColumn, 1e-6), 0.0, 1.0);
+  return mix(1.0, m, slab);
+}
