@@ -556,6 +556,30 @@ TEST(LightOcclusion, SmoothsShadowsOverNeighboursBesideEachOther) {
   EXPECT_GT(ps[0].extra.z, ps[1].extra.z);
 }
 
+// The exit factor (column.w, Diffusion.ObliqueSlabMatchesMonteCarlo): in the middle of a
+// layer-wide cloud under a 30 degree sun its diffuse light per unit area is about mu0 = 0.5 of the
+// beam's; in the middle of a tower it keeps nearly all of it.
+TEST(LightOcclusion, StoresTheExitFactorOfEachParticle) {
+  const float r = 200.0f, sigma = 0.05f;
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(std::cos(0.5236), std::sin(0.5236), 0.0));
+  std::vector<lut::gpu::CloudParticle> layer;
+  for (int i = -15; i <= 15; ++i)
+    for (int j = -15; j <= 15; ++j) layer.push_back(sphereAt({300.0f * i, 1000.0f, 300.0f * j}, r, sigma));
+  computeLightOcclusion(layer, toSun, 300.0);
+  const float middle = layer[15 * 31 + 15].column.w;
+  std::vector<lut::gpu::CloudParticle> tower;
+  for (int k = 0; k < 8; ++k) tower.push_back(sphereAt({0.0f, 1000.0f + 300.0f * k, 0.0f}, r, sigma));
+  computeLightOcclusion(tower, toSun, 300.0);
+  const float towerMiddle = tower[4].column.w;
+  std::printf("exit factor: middle of a layer %.3f, middle of a tower %.3f\n", middle, towerMiddle);
+  EXPECT_NEAR(middle, 0.5, 0.1);
+  EXPECT_GT(towerMiddle, 0.9f);
+  for (const auto& p : layer) {
+    EXPECT_GE(p.column.w, 0.5f - 1e-6f);
+    EXPECT_LE(p.column.w, 1.0f);
+  }
+}
+
 TEST(LightOcclusion, DeterministicOnAFullField) {
   const CloudSettings s = settings(0.7);
   auto a = buildParticles(s, {0, 2, 0}), b = a;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "clouds/diffusion_lib.hpp"
 #include "common/base64.hpp"
 #include "common/parallel.hpp"
 #include "image/png.hpp"
@@ -266,7 +267,8 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
               p.axisY = glm::vec4(glm::vec3(up), float(rv));
               p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
               p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
-              p.column = glm::vec4(0.0f, 0.0f, float(mix(key + 6) & 0xffffffu), 0.0f);  // z: the outline's noise seed (24 bits, exact)
+              // z: the outline's noise seed (24 bits, exact); w: the exit factor, 1 until computeLightOcclusion
+              p.column = glm::vec4(0.0f, 0.0f, float(mix(key + 6) & 0xffffffu), 1.0f);
               items.push_back({p, glm::length(relCentre), key});
             }
           }
@@ -431,6 +433,26 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
   return out;
 }
 
+namespace {
+// The distance from a particle's centre to its surface (or its flat base) along unit world
+// direction d, in metres.
+double centreToSurface_m(const lut::gpu::CloudParticle& p, glm::dvec3 d) {
+  const glm::dvec3 dq(glm::dot(d, glm::dvec3(glm::vec3(p.axisX))) / p.axisX.w, glm::dot(d, glm::dvec3(glm::vec3(p.axisY))) / p.axisY.w,
+                      glm::dot(d, glm::dvec3(glm::vec3(p.axisZ))) / p.axisZ.w);
+  double t = 1.0 / std::max(glm::length(dq), 1e-12);
+  if (dq.y < -1e-12) t = std::min(t, double(p.extra.y) / dq.y);  // the base at unit y = extra.y (< 0)
+  return t;
+}
+}  // namespace
+
+double exitFactor(const lut::gpu::CloudParticle& p, glm::dvec3 toSun, double othersAlongSun, double othersVertical) {
+  const glm::dvec3 l = glm::normalize(toSun), up(glm::vec3(p.axisY));
+  const double selfSigma = double(p.centre_m.w) * kMeanChordDensity;
+  const double tauSun = othersAlongSun + selfSigma * (centreToSurface_m(p, l) + centreToSurface_m(p, -l));
+  const double tauVertical = othersVertical + selfSigma * (centreToSurface_m(p, up) + centreToSurface_m(p, -up));
+  return ref::slabExitFactor(glm::dot(l, up), tauSun, tauVertical);
+}
+
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m) {
   const ColumnDepths sun = columnDepths(particles, toSun, tileSize_m);
   // Skylight comes from above and the lit ground from below: the columns along the vertical at
@@ -441,6 +463,7 @@ void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm:
     particles[i].extra.w = float(sun.away[i]);
     particles[i].column.x = float(vertical.toward[i]);
     particles[i].column.y = float(vertical.away[i]);
+    particles[i].column.w = float(exitFactor(particles[i], toSun, sun.toward[i] + sun.away[i], vertical.toward[i] + vertical.away[i]));
   }
 }
 

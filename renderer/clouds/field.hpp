@@ -116,6 +116,12 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
 // The same walk along the vertical gives column.x, column.y: the depth above and below, which
 // the skylight and the light from the ground cross.
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m);
+
+// The part of the light diffusing through the cloud that a particle's pixels get per unit area of
+// the cloud rather than of the sun's beam (slabExitFactor in shaders/lib/diffusion.glsl): from the
+// other particles' optical depth along the sun (both ways) and along the vertical, plus the
+// particle's own through its centre. computeLightOcclusion stores it in column.w.
+double exitFactor(const lut::gpu::CloudParticle& p, glm::dvec3 toSun, double othersAlongSun, double othersVertical);
 // The walk for one direction: per particle, the smoothed optical depth of the other particles
 // towards `direction` and away from it.
 struct ColumnDepths {

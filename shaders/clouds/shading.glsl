@@ -122,15 +122,10 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Real selfSigma = sigma * cloudFrame.diffusion.y;
     Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, occlusion,
                                      cloudFrame.diffusion.x);
-    // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl): the
-    // columns along the sun and along the vertical through the point, both with the particle's
-    // own part (the vertical one cut at the flat base).
-    Vec3 upQ = toParticleUnits(p, p.axisY.xyz);
-    Vec2 selfVertical_m = distancesToUnitSphere(point, upQ);
-    if (cut > -1.0) selfVertical_m.y = min(selfVertical_m.y, max(point.y - cut, 0.0) * p.axisY.w);
-    Real tauSun = p.extra.z + p.extra.w + selfSigma * (selfPath_m.x + selfPath_m.y);
-    Real tauVertical = p.column.x + p.column.y + selfSigma * (selfVertical_m.x + selfVertical_m.y);
-    Real exitFactor = slabExitFactor(dot(cloudFrame.toSun.xyz, p.axisY.xyz), tauSun, tauVertical);
+    // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl,
+    // slabExitFactor): a property of the particle's columns, computed once per particle on the
+    // CPU (clouds::exitFactor, column.w).
+    Real exitFactor = p.column.w;
     Real diffuse = diffuseRadianceTowards(fluxes, dir, cloudFrame.toSun.xyz) * opacity * exitFactor;
     Vec3 radiance = light.sun.rgb * ((s.x * phase + multiple) * occlusion + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic

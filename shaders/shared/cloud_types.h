@@ -21,7 +21,7 @@ struct CloudParticle {
   Vec4 axisY;     // xyz unit, the local vertical; w = radius in m
   Vec4 axisZ;     // xyz unit; w = radius in m
   Vec4 extra;     // x = rotation about the vertical (rad), y = flat-base cut in unit-sphere y, z, w = optical depth of the other particles towards and away from the sun (the test medium: w is its source)
-  Vec4 column;    // x, y = optical depth of the other particles above and below (skylight, ground light); z = seed of the outline's noise (lib/silhouette.glsl, an integer below 2^24); w unused
+  Vec4 column;    // x, y = optical depth of the other particles above and below (skylight, ground light); z = seed of the outline's noise (lib/silhouette.glsl, an integer below 2^24); w = the diffuse light's factor per unit area of the cloud (slabExitFactor)
 };
 
 // The light reaching one particle and the air in front of it, evaluated once per particle
