@@ -43,6 +43,12 @@ uint64_t mix(uint64_t x) {
   return x ^ (x >> 31);
 }
 double unit(uint64_t h) { return double(h >> 11) * (1.0 / 9007199254740992.0); }
+// A world vector in a particle's unit-sphere frame (per axis, its component over that radius), as
+// toParticleUnits in shaders/clouds/common.glsl.
+glm::dvec3 toParticleUnits(const lut::gpu::CloudParticle& p, glm::dvec3 v) {
+  return {glm::dot(v, glm::dvec3(glm::vec3(p.axisX))) / p.axisX.w, glm::dot(v, glm::dvec3(glm::vec3(p.axisY))) / p.axisY.w,
+          glm::dot(v, glm::dvec3(glm::vec3(p.axisZ))) / p.axisZ.w};
+}
 }  // namespace
 
 Result<Quality> qualityPreset(const std::string& name) {
@@ -199,6 +205,60 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
   const int n = q.cellsPerSide;
   const int L = std::max(1, q.layersPerCell);
   const CoverageField field(s);
+  // The particles of one (sub-)cell of size sc centred at subCentre, with ring weight w: one per
+  // layer, deterministic per world cell.
+  auto addCell = [&](int ring, glm::dvec2 subCentre, double sc, double w) {
+    const CoverageSample cs = field.sample(subCentre);
+    const double cov = cs.coverage;
+    if (cov < 0.02) return;
+    // World cell index: the same world cell gets the same particles from any camera.
+    const int64_t ix = int64_t(std::llround(subCentre.x / sc - 0.5)), iz = int64_t(std::llround(subCentre.y / sc - 0.5));
+    for (int layer = 0; layer < L; ++layer) {
+      const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
+      const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
+      const double h5 = unit(mix(key + 5));
+      // Upper layers are smaller and present only inside a cloud (towers).
+      const double layerCov = cov - 0.35 * layer;
+      if (layerCov <= 0.02) continue;
+      if (layer > 0 && cs.interior < kUpperLayerInterior * layer) continue;
+      const double size = (kEdgeSize + (1.0 - kEdgeSize) * cs.interior) * (0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0)));
+      const double rh = sc * (0.55 + 0.35 * h1) * size * (1.0 - 0.2 * layer) * kRadiusScale;
+      const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
+      const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (kJitter * sc);
+      const glm::dvec2 xz = subCentre + jitter;
+      // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
+      // at the base altitude; upper layers sit on it.
+      const double cutLocal = -0.4;
+      const double altitude = s.baseAltitude_m + rv * 0.4 + layer * 0.7 * rv;
+      const double horiz2 = xz.x * xz.x + xz.y * xz.y;
+      const double y = std::sqrt(std::max((R + altitude) * (R + altitude) - horiz2, 0.0)) - R;
+      const glm::dvec3 worldCentre(xz.x, y, xz.y);
+      const glm::dvec3 up = glm::normalize(worldCentre - planetCentre);
+      const double rot = 2.0 * kPi * h5;
+      // A horizontal frame rotated by rot about the local vertical.
+      glm::dvec3 east = glm::normalize(glm::cross(up, glm::dvec3(0.0, 0.0, 1.0)));
+      glm::dvec3 south = glm::cross(east, up);
+      const glm::dvec3 ax = east * std::cos(rot) + south * std::sin(rot);
+      const glm::dvec3 az = glm::cross(ax, up);
+      lut::gpu::CloudParticle p{};
+      const glm::dvec3 relCentre = worldCentre - cam;
+      // A particle fades in with its layer's coverage (and an upper one with the interior)
+      // instead of appearing at full extinction where they cross their thresholds: the
+      // advected field moves those crossings over the fixed cells as time goes on.
+      const double presence = smoothstep(0.02, 0.02 + kFadeIn, layerCov) *
+                              (layer > 0 ? smoothstep(kUpperLayerInterior * layer, kUpperLayerInterior * layer + kFadeIn, cs.interior) : 1.0);
+      const double sigma_per_m =
+          kSigmaBase_per_m * s.density * w * presence * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
+      p.centre_m = glm::vec4(glm::vec3(relCentre), float(sigma_per_m));
+      p.axisX = glm::vec4(glm::vec3(ax), float(rh));
+      p.axisY = glm::vec4(glm::vec3(up), float(rv));
+      p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
+      p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
+      // z: the outline's noise seed (24 bits, exact); w: the exit factor, 1 until computeLightOcclusion
+      p.column = glm::vec4(0.0f, 0.0f, float(mix(key + 6) & 0xffffffu), 1.0f);
+      items.push_back({p, glm::length(relCentre), key});
+    }
+  };
   for (int ring = 0; ring < q.rings; ++ring) {
     const double c = q.innerCellSize_m * std::pow(2.0, ring);
     // Snapped to twice the cell size, so the next ring's cells align with this ring's square.
@@ -221,56 +281,7 @@ std::vector<lut::gpu::CloudParticle> buildParticles(const CloudSettings& s, glm:
             // 1.7 km from its centre); the ring hand-over stays the cell's.
             const double w = handOver * cutoffFade(q, glm::length(subCentre - glm::dvec2(cam.x, cam.z)));
             if (w <= 0.0) continue;
-            const CoverageSample cs = field.sample(subCentre);
-            const double cov = cs.coverage;
-            if (cov < 0.02) continue;
-            // World cell index: the same world cell gets the same particles from any camera.
-            const int64_t ix = int64_t(std::llround(subCentre.x / sc - 0.5)), iz = int64_t(std::llround(subCentre.y / sc - 0.5));
-            for (int layer = 0; layer < L; ++layer) {
-              const uint64_t key = mix(mix(mix(mix(s.seed) ^ uint64_t(ring)) ^ uint64_t(ix)) ^ uint64_t(iz)) ^ uint64_t(layer);
-              const double h1 = unit(mix(key + 1)), h2 = unit(mix(key + 2)), h3 = unit(mix(key + 3)), h4 = unit(mix(key + 4));
-              const double h5 = unit(mix(key + 5));
-              // Upper layers are smaller and present only inside a cloud (towers).
-              const double layerCov = cov - 0.35 * layer;
-              if (layerCov <= 0.02) continue;
-              if (layer > 0 && cs.interior < kUpperLayerInterior * layer) continue;
-              const double size = (kEdgeSize + (1.0 - kEdgeSize) * cs.interior) * (0.5 + 0.5 * std::sqrt(std::min(layerCov, 1.0)));
-              const double rh = sc * (0.55 + 0.35 * h1) * size * (1.0 - 0.2 * layer) * kRadiusScale;
-              const double rv = std::min(0.5 * s.thickness_m * (0.6 + 0.4 * h2) * size, 0.9 * rh);
-              const glm::dvec2 jitter = (glm::dvec2(h3, h4) - 0.5) * (kJitter * sc);
-              const glm::dvec2 xz = subCentre + jitter;
-              // Flat bases: the lowest layer's ellipsoid is cut 0.4 of its height below the centre,
-              // at the base altitude; upper layers sit on it.
-              const double cutLocal = -0.4;
-              const double altitude = s.baseAltitude_m + rv * 0.4 + layer * 0.7 * rv;
-              const double horiz2 = xz.x * xz.x + xz.y * xz.y;
-              const double y = std::sqrt(std::max((R + altitude) * (R + altitude) - horiz2, 0.0)) - R;
-              const glm::dvec3 worldCentre(xz.x, y, xz.y);
-              const glm::dvec3 up = glm::normalize(worldCentre - planetCentre);
-              const double rot = 2.0 * kPi * h5;
-              // A horizontal frame rotated by rot about the local vertical.
-              glm::dvec3 east = glm::normalize(glm::cross(up, glm::dvec3(0.0, 0.0, 1.0)));
-              glm::dvec3 south = glm::cross(east, up);
-              const glm::dvec3 ax = east * std::cos(rot) + south * std::sin(rot);
-              const glm::dvec3 az = glm::cross(ax, up);
-              lut::gpu::CloudParticle p{};
-              const glm::dvec3 relCentre = worldCentre - cam;
-              // A particle fades in with its layer's coverage (and an upper one with the interior)
-              // instead of appearing at full extinction where they cross their thresholds: the
-              // advected field moves those crossings over the fixed cells as time goes on.
-              const double presence = smoothstep(0.02, 0.02 + kFadeIn, layerCov) *
-                                      (layer > 0 ? smoothstep(kUpperLayerInterior * layer, kUpperLayerInterior * layer + kFadeIn, cs.interior) : 1.0);
-              const double sigma_per_m =
-                  kSigmaBase_per_m * s.density * w * presence * (kEdgeDensity + (1.0 - kEdgeDensity) * cs.interior);
-              p.centre_m = glm::vec4(glm::vec3(relCentre), float(sigma_per_m));
-              p.axisX = glm::vec4(glm::vec3(ax), float(rh));
-              p.axisY = glm::vec4(glm::vec3(up), float(rv));
-              p.axisZ = glm::vec4(glm::vec3(az), float(rh * (0.8 + 0.2 * h2)));
-              p.extra = glm::vec4(float(rot), layer == 0 ? float(cutLocal) : -1.0f, 0.0f, 0.0f);  // unoccluded until computeLightOcclusion
-              // z: the outline's noise seed (24 bits, exact); w: the exit factor, 1 until computeLightOcclusion
-              p.column = glm::vec4(0.0f, 0.0f, float(mix(key + 6) & 0xffffffu), 1.0f);
-              items.push_back({p, glm::length(relCentre), key});
-            }
+            addCell(ring, subCentre, sc, w);
           }
       }
   }
@@ -359,7 +370,6 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
   for (size_t t = 0; t + 1 < walkLists.offsets.size(); ++t)
     std::sort(walkLists.entries.begin() + walkLists.offsets[t], walkLists.entries.begin() + walkLists.offsets[t + 1],
               [&](uint32_t a, uint32_t b) { return info[a].depth != info[b].depth ? info[a].depth < info[b].depth : a < b; });
-  auto tile = [&](size_t t) { return walkLists.at(t); };
   // The optical depth that the ray from particle i's centre along +l (towards the sun) or -l
   // (away from it) cuts through the other particles of its tile: the chords of their ellipsoids
   // beyond the centre, times their extinction and mean chord density. Every particle of the list
@@ -371,14 +381,12 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
     const int a = std::clamp(int((pu - minU) / su), 0, nu - 1), b = std::clamp(int((pv - minV) / sv), 0, nv - 1);
     const glm::dvec3 d = towardsSun ? l : -l;
     double tau = 0.0;
-    for (uint32_t j : tile(size_t(b) * nu + a)) {
+    for (uint32_t j : walkLists.at(size_t(b) * nu + a)) {
       if (j == i) continue;
       const auto& o = particles[j];
       // The ray centre_i + s d (s >= 0) through ellipsoid o, in o's unit-sphere frame.
       const glm::dvec3 rel = info[i].c - info[j].c;
-      const glm::dvec3 ax(glm::vec3(o.axisX)), ay(glm::vec3(o.axisY)), az(glm::vec3(o.axisZ));
-      const glm::dvec3 q(glm::dot(rel, ax) / o.axisX.w, glm::dot(rel, ay) / o.axisY.w, glm::dot(rel, az) / o.axisZ.w);
-      const glm::dvec3 dq(glm::dot(d, ax) / o.axisX.w, glm::dot(d, ay) / o.axisY.w, glm::dot(d, az) / o.axisZ.w);
+      const glm::dvec3 q = toParticleUnits(o, rel), dq = toParticleUnits(o, d);
       const double qa = glm::dot(dq, dq), qb = glm::dot(q, dq), qc = glm::dot(q, q) - 1.0;
       const double disc = qb * qb - qa * qc;
       if (disc <= 0.0) continue;
@@ -437,8 +445,7 @@ namespace {
 // The distance from a particle's centre to its surface (or its flat base) along unit world
 // direction d, in metres.
 double centreToSurface_m(const lut::gpu::CloudParticle& p, glm::dvec3 d) {
-  const glm::dvec3 dq(glm::dot(d, glm::dvec3(glm::vec3(p.axisX))) / p.axisX.w, glm::dot(d, glm::dvec3(glm::vec3(p.axisY))) / p.axisY.w,
-                      glm::dot(d, glm::dvec3(glm::vec3(p.axisZ))) / p.axisZ.w);
+  const glm::dvec3 dq = toParticleUnits(p, d);
   double t = 1.0 / std::max(glm::length(dq), 1e-12);
   if (dq.y < -1e-12) t = std::min(t, double(p.extra.y) / dq.y);  // the base at unit y = extra.y (< 0)
   return t;
