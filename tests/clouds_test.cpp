@@ -380,7 +380,7 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
       if (s > 0 && (v > 0.5) != above) crossings += 0.5;
       above = v > 0.5;
       // The share of the disc's area kept along this direction: rho^2 from 0 to 1 is the area.
-      for (int r = 0; r < 50; ++r) kept += outline::silhouetteCoverage((r + 0.5) / 50.0, v, outline::SIL_SOFTNESS, 1.0) / 50.0;
+      for (int r = 0; r < 50; ++r) kept += outline::silhouetteCoverage(1.0 - (r + 0.5) / 50.0, v, outline::SIL_SOFTNESS, 1.0) / 50.0;
     }
   }
   crossings /= outlines;
@@ -393,16 +393,16 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
   EXPECT_NEAR(kept, 1.0 - 0.5 * outline::SIL_DEPTH, 0.03);
   // The interior is never touched, the geometric rim never kept, and lower noise erodes more.
   for (double v : {0.0, 0.3, 1.0}) {
-    const double deepest = 1.0 - outline::SIL_DEPTH;
+    const double deepest = outline::SIL_DEPTH;  // rim measure e
     EXPECT_EQ(outline::silhouetteCoverage(deepest, v, outline::SIL_SOFTNESS, 1.0), 1.0);
     EXPECT_EQ(outline::silhouetteCoverage(deepest, v, outline::SIL_DEPTH, 0.3), 1.0);
-    EXPECT_FALSE(outline::silhouetteNear(deepest - 1e-9));
-    EXPECT_EQ(outline::silhouetteCoverage(1.0, v, outline::SIL_SOFTNESS, 1.0), 0.0);
-    EXPECT_EQ(outline::silhouetteCoverage(1.0, v, outline::SIL_DEPTH, 0.0), 0.0);
+    EXPECT_FALSE(outline::silhouetteNear(deepest + 1e-9));
+    EXPECT_EQ(outline::silhouetteCoverage(0.0, v, outline::SIL_SOFTNESS, 1.0), 0.0);
+    EXPECT_EQ(outline::silhouetteCoverage(0.0, v, outline::SIL_DEPTH, 0.0), 0.0);
   }
   for (double e = 0.0; e < 1.0; e += 0.01)
-    EXPECT_LE(outline::silhouetteCoverage(1.0 - e, 0.2, outline::SIL_SOFTNESS, 1.0),
-              outline::silhouetteCoverage(1.0 - e, 0.6, outline::SIL_SOFTNESS, 1.0));
+    EXPECT_LE(outline::silhouetteCoverage(e, 0.2, outline::SIL_SOFTNESS, 1.0),
+              outline::silhouetteCoverage(e, 0.6, outline::SIL_SOFTNESS, 1.0));
   // A pixel wider than the softness widens the transition (no aliasing far away), up to SIL_DEPTH.
   EXPECT_EQ(outline::silhouetteSoftness(0.0), outline::SIL_SOFTNESS);
   EXPECT_NEAR(outline::silhouetteSoftness(0.1), outline::SIL_PIXELS * 0.2, 1e-12);
@@ -468,7 +468,7 @@ TEST(Silhouette, TheAreaKeptDoesNotDependOnThePixelSize) {
     double kept = 0.0;
     for (const auto& [seed, d] : rays) {
       const double n = outline::silhouetteNoise(d, seed);
-      for (int r = 0; r < 100; ++r) kept += outline::silhouetteCoverage((r + 0.5) / 100.0, n, softness, detail) / 100.0;
+      for (int r = 0; r < 100; ++r) kept += outline::silhouetteCoverage(1.0 - (r + 0.5) / 100.0, n, softness, detail) / 100.0;
     }
     kept /= double(rays.size());
     if (finest < 0.0) finest = kept;

@@ -137,7 +137,7 @@ TEST_F(LutGpu, OutlineNoiseMatchesTheCpu) {
   for (size_t i = 0; i < queries.size(); ++i) {
     const double n = clouds::outline::silhouetteNoise(glm::dvec3(glm::vec3(queries[i])), uint32_t(queries[i].w));
     worstNoise = std::max(worstNoise, std::abs(double(results[i].x) - n));
-    const double c = clouds::outline::silhouetteCoverage(0.7, n, clouds::outline::SIL_SOFTNESS, 1.0);
+    const double c = clouds::outline::silhouetteCoverage(0.3, n, clouds::outline::SIL_SOFTNESS, 1.0);
     worstCoverage = std::max(worstCoverage, std::abs(double(results[i].y) - c));
   }
   std::printf("outline noise, GPU vs CPU over %zu directions: noise %.3g, coverage %.3g\n", queries.size(), worstNoise,

@@ -75,7 +75,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Vec2 s = ray.scattering;
     // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
     // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
-    Real rho2 = 1.0 - silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
+    Real e = silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
     // The pixel against the radius of the outline the camera sees (the geometric mean of its
     // axes: its area is pi x the product of the radii x |dq|): far particles are flat, and seen
     // from the side a pixel spans more of their height than of their width.
@@ -87,10 +87,10 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // rim would cut holes into the fog around the camera: the outline fades out as the camera
     // comes within 1.3 of the radius and is gone at 0.9 (the particle grows to its ellipsoid).
     Real outside = smoothstep(0.81, 1.69, dot(q, q));
-    if (outside > 0.0 && silhouetteNear(rho2)) {
+    if (outside > 0.0 && silhouetteNear(e)) {
       Vec3 middle = q + dq * (0.5 * (t0Solid + t1Solid));
       Real n = detail > 0.0 ? silhouetteNoise(middle * inversesqrt(max(dot(middle, middle), 1e-12)), UInt(p.column.z)) : 0.5;
-      outline = mix(1.0, silhouetteCoverage(rho2, n, softness, detail), outside);
+      outline = mix(1.0, silhouetteCoverage(e, n, softness, detail), outside);
     }
     f.tau = sigma * density * (t1 - t0);
     // On the opacity, not the optical depth: a chord of optical depth 20 would stay opaque down to

@@ -15,5 +15,5 @@ void main() {
   if (i >= uint(queries.length())) return;
   vec4 q = queries[i];
   Real n = silhouetteNoise(q.xyz, UInt(q.w));
-  results[i] = vec4(n, silhouetteCoverage(0.7, n, SIL_SOFTNESS, 1.0), 0.0, 0.0);
+  results[i] = vec4(n, silhouetteCoverage(0.3, n, SIL_SOFTNESS, 1.0), 0.0, 0.0);
 }

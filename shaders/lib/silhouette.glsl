@@ -62,13 +62,14 @@ CUMULUS_FN Real silhouetteSoftness(Real pixelRadii) { return clamp(SIL_PIXELS * 
 // noise gives way to its mean (a plain ellipse with the same area) as billows cannot be drawn.
 CUMULUS_FN Real silhouetteDetail(Real pixelRadii) { return 1.0 - smoothstep(0.15, 0.4, pixelRadii); }
 
-// The factor on a ray's opacity for closest approach rho^2 (in radii squared), rim noise n, the
-// transition's width and the detail shown: 0 outside the moved rim, 1 inside it. The noise places
-// the rim between softness / 2 and SIL_DEPTH - softness / 2 and the transition is centred on it,
+// The factor on a ray's opacity at rim measure e (silhouetteRim; 1 - rho^2 for the sphere), rim
+// noise n, the transition's width and the detail shown: 0 outside the moved rim, 1 inside it.
+// The noise places the rim between softness / 2 and SIL_DEPTH - softness / 2 and the transition
+// is centred on it,
 // so it stays within e in [0, SIL_DEPTH] and the mean rim is SIL_DEPTH / 2 at any width.
-CUMULUS_FN Real silhouetteCoverage(Real rho2, Real n, Real softness, Real detail) {
+CUMULUS_FN Real silhouetteCoverage(Real e, Real n, Real softness, Real detail) {
   Real rim = 0.5 * softness + (SIL_DEPTH - softness) * (1.0 - mix(0.5, n, detail));
-  return smoothstep(rim - 0.5 * softness, rim + 0.5 * softness, 1.0 - rho2);
+  return smoothstep(rim - 0.5 * softness, rim + 0.5 * softness, e);
 }
 
 // How near the outline of a particle's cut solid a ray passes, as e in [0, 1] (0 on it): for the
@@ -79,5 +80,5 @@ CUMULUS_FN Real silhouetteCoverage(Real rho2, Real n, Real softness, Real detail
 // arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
 CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
 
-// Whether a ray with closest approach rho^2 can be eroded at all (the noise is needed only then).
-CUMULUS_FN bool silhouetteNear(Real rho2) { return 1.0 - rho2 < SIL_DEPTH; }
+// Whether a ray at rim measure e can be eroded at all (the noise is needed only then).
+CUMULUS_FN bool silhouetteNear(Real e) { return e < SIL_DEPTH; }
