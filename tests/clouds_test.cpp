@@ -818,10 +818,11 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
   // larger (every covered pixel is shaded). Random ellipsoids, camera at the origin.
   using namespace proxy;
   namespace P = lut::ref;
-  // A 14-gon around a circle covers 14 tan(pi / 14) / pi = 1.017 x its area; perspective
-  // enlarges the polygon's near side more than the ellipse's: measured up to 1.052 (a particle
-  // 1.3 radii away), under 1.03 beyond a few radii.
-  constexpr double kMaxAreaRatio = 1.08;
+  // A hexagon around a circle covers 6 tan(pi / 6) / pi = 1.103 x its area. Perspective
+  // enlarges the polygon's near corners more than the ellipse: an elongated particle 2.6 radii
+  // away measured 1.534, the mean over all trials 1.107 (what the pass pays).
+  constexpr double kMaxAreaRatio = 1.6;
+  constexpr double kMaxMeanAreaRatio = 1.12;
   // Silhouette samples may touch the polygon's sides (tangency): allowed 1e-9 of the extent.
   constexpr double kInsideEpsilon = 1e-9;
   std::mt19937_64 rng(7);
@@ -830,7 +831,7 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     const double z = 2.0 * u01(rng) - 1.0, phi = 2.0 * P::PARTICLE_PI * u01(rng), s = std::sqrt(1.0 - z * z);
     return dvec3(s * std::cos(phi), z, s * std::sin(phi));
   };
-  double worstRatio = 0.0;
+  double worstRatio = 0.0, sumRatio = 0.0;
   int polygons = 0, boxes = 0, wide = 0, totalOutside = 0, firstBad = -1;
   for (int trial = 0; trial < 300; ++trial) {
     const dvec3 a0 = unitVector();
@@ -866,10 +867,14 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
       ++wide;
       continue;
     }
-    // The 14-gon's corners from the fan: vertex 0, then the second corner of each triangle, then the last.
+    // The polygon's corners from the fan: vertex 0, then the second corner of each triangle, then
+    // the last triangle's third.
+    std::vector<int> cornerVertices = {0};
+    for (int t = 0; t < PROXY_POLYGON_TRIANGLES; ++t) cornerVertices.push_back(3 * t + 1);
+    cornerVertices.push_back(3 * PROXY_POLYGON_TRIANGLES - 1);
     std::vector<dvec2> polygon;
     std::vector<dvec3> corners;
-    for (int v : {0, 1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 34, 35}) {
+    for (int v : cornerVertices) {
       const glm::dvec4 c = P::silhouettePolygonVertex(centre, ax, ay, az, v);
       corners.push_back(dvec3(c));
       polygon.push_back(project(dvec3(c)));
@@ -880,10 +885,16 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     // The box's triangles are wound outwards (BoxCoversEveryFaceWoundOutwards), so those culling
     // keeps (far faces: outward normal away from the camera) have cross(b - a, c - a) . a > 0
     // with the camera at the origin; the polygon's must too.
-    for (int t = 0; t < 12; ++t) {
+    for (int t = 0; t < PROXY_VERTICES / 3; ++t) {
       dvec3 v[3];
       for (int k = 0; k < 3; ++k) v[k] = dvec3(P::silhouettePolygonVertex(centre, ax, ay, az, 3 * t + k));
-      EXPECT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), v[0]), 0.0) << "triangle " << t << " wound like a near face";
+      if (t < PROXY_POLYGON_TRIANGLES) {
+        EXPECT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), v[0]), 0.0) << "triangle " << t << " wound like a near face";
+      } else {
+        // The box's remaining vertices: empty triangles, one point, that rasterize no pixel.
+        EXPECT_EQ(v[0], v[1]) << "triangle " << t;
+        EXPECT_EQ(v[0], v[2]) << "triangle " << t;
+      }
     }
     // Orientation of the projected polygon, then containment of silhouette and surface points.
     double area2 = 0.0;
@@ -922,13 +933,16 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     double silhouetteArea2 = 0.0;
     for (size_t i = 0; i < silhouette.size(); ++i) silhouetteArea2 += cross2(silhouette[i], silhouette[(i + 1) % silhouette.size()]);
     worstRatio = std::max(worstRatio, std::abs(area2 / silhouetteArea2));
+    sumRatio += std::abs(area2 / silhouetteArea2);
   }
   EXPECT_EQ(totalOutside, 0) << "points of the ellipsoid outside its polygon (first in trial " << firstBad << ")";
   EXPECT_GT(polygons - wide, 200);
   EXPECT_GT(boxes, 5);
   EXPECT_LT(worstRatio, kMaxAreaRatio);
-  std::printf("silhouette polygons: %d (%d too wide to project; boxes %d), worst area / silhouette area %.4f\n", polygons,
-              wide, boxes, worstRatio);
+  const double meanRatio = sumRatio / std::max(polygons - wide, 1);
+  EXPECT_LT(meanRatio, kMaxMeanAreaRatio);
+  std::printf("silhouette polygons: %d (%d too wide to project; boxes %d), area / silhouette area: worst %.4f, mean %.4f\n",
+              polygons, wide, boxes, worstRatio, meanRatio);
 }
 
 }  // namespace

@@ -204,13 +204,21 @@ CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
 // with the camera at e (|e| > 1), the circle x . e = 1 of radius sqrt(1 - 1/|e|^2) around e/|e|^2.
 // A regular PROXY_SIDES-gon circumscribing that circle in its plane, mapped back to the world,
 // projects onto a polygon circumscribing the projected silhouette (projection from the camera
-// keeps tangency and containment for points in front of it): a 14-gon covers 1.017 x the
-// ellipse, where a bounding box covers 1.3-2.2 x. Nearer than PROXY_MIN_DISTANCE (in radii, also
-// with the camera inside) the caller draws the bounding box instead.
-#define PROXY_SIDES 14
-#define PROXY_VERTICES 36  // 12 triangles: the 14-gon's fan, or the box's 6 faces
-#if 3 * (PROXY_SIDES - 2) != PROXY_VERTICES || PROXY_VERTICES != 36
-#error "the polygon's fan and the box must have the same number of vertices"
+// keeps tangency and containment for points in front of it). Nearer than PROXY_MIN_DISTANCE (in
+// radii, also with the camera inside) the caller draws the bounding box instead.
+//
+// Why a hexagon (1.103 x the ellipse's area) and not a tighter polygon: lavapipe shades 4 x 4
+// pixel blocks, once per triangle that touches the block, so a block an inner edge of the fan
+// crosses is shaded twice, and near the fan's apex, where every triangle meets, up to once per
+// triangle. A 14-gon (1.017 x the area, 12 slivers) cost 1.3-1.4 x the hexagon's particle pass
+// (4, 5, 7 and 8 sides measured too: 5-8 within noise of each other, 4 sides, 1.27 x the area,
+// slower). The unused triangles of the 36 vertices the box needs are degenerate (all three
+// vertices at corner 0), which the rasterizer drops before any pixel.
+#define PROXY_SIDES 6
+#define PROXY_POLYGON_TRIANGLES (PROXY_SIDES - 2)  // the fan's; triangles after them are empty
+#define PROXY_VERTICES 36  // 12 triangles: the box's 6 faces (the polygon's fan, then empty ones)
+#if 3 * PROXY_POLYGON_TRIANGLES > PROXY_VERTICES || PROXY_VERTICES != 36
+#error "the polygon's fan must fit in the box's vertices"
 #endif
 const Real PROXY_MIN_DISTANCE = 1.25;
 
@@ -235,6 +243,7 @@ CUMULUS_FN Vec4 silhouettePolygonVertex(Vec3 centre, Vec3 ax, Vec3 ay, Vec3 az, 
   Vec3 n = e / sqrt(d2);
   Vec3 u = normalize(cross(n, abs(n.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
   Vec3 v = cross(u, n);  // cross(u, v) = -n: away from the camera
+  if (vertex >= 3 * PROXY_POLYGON_TRIANGLES) vertex = 0;  // an empty triangle
   int corner = vertex % 3;
   int index = corner == 0 ? 0 : vertex / 3 + corner;
   Real angle = 2.0 * PARTICLE_PI * Real(index) / Real(PROXY_SIDES);
