@@ -597,6 +597,23 @@ TEST(LightOcclusion, DeterministicOnAFullField) {
   EXPECT_GT(shadowed, 0) << "a 70 % cover casts shadows on itself";
 }
 
+// The light-space tiles only choose which particles a walk or the smoothing tries: every particle
+// that can reach a ray or a neighbour is in the tile's list, and the ones that cannot add exact
+// zeros. So the tile size is a speed setting (the renderer uses twice the inner cell), and the
+// results must be the same bytes at any size.
+TEST(LightOcclusion, TheTileSizeChangesNothing) {
+  const CloudSettings s = settings(0.7);
+  const auto field = buildParticles(s, {0, 2, 0});
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
+  auto reference = field;
+  computeLightOcclusion(reference, toSun, 300.0);
+  for (double tile_m : {150.0, 600.0, 1200.0, 5000.0}) {
+    auto other = field;
+    computeLightOcclusion(other, toSun, tile_m);
+    EXPECT_EQ(std::memcmp(other.data(), reference.data(), other.size() * sizeof(other[0])), 0) << tile_m << " m tiles";
+  }
+}
+
 }  // namespace
 }  // namespace cumulus::clouds
 

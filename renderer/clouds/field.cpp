@@ -424,7 +424,10 @@ ColumnDepths columnDepths(const std::vector<lut::gpu::CloudParticle>& particles,
     for (uint32_t j : near.at(size_t(b) * nu + a)) {
       if (j == i) continue;
       const glm::dvec3 rel = info[j].c - info[i].c;
-      const double d = glm::length(rel), reach = info[i].radius + info[j].radius;
+      const double reach = info[i].radius + info[j].radius;
+      // Beyond a taper's end the weight is 0: rejected before the square root and the exponential.
+      if (std::abs(info[j].depth - info[i].depth) >= 0.5 * reach || glm::dot(rel, rel) >= 2.25 * reach * reach) continue;
+      const double d = glm::length(rel);
       const double across = std::max(std::abs(glm::dot(rel, u)), std::abs(glm::dot(rel, v))) / (2.0 * info[j].radius);
       const double taper = (1.0 - smoothstep(1.0 * reach, 1.5 * reach, d)) *
                            (1.0 - smoothstep(0.3 * reach, 0.5 * reach, std::abs(info[j].depth - info[i].depth))) *
