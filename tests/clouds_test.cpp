@@ -405,7 +405,7 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
               outline::silhouetteCoverage(e, 0.6, outline::SIL_SOFTNESS, 1.0));
   // A pixel wider than the softness widens the transition (no aliasing far away), up to SIL_DEPTH.
   EXPECT_EQ(outline::silhouetteSoftness(0.0), outline::SIL_SOFTNESS);
-  EXPECT_NEAR(outline::silhouetteSoftness(0.1), outline::SIL_PIXELS * 0.2, 1e-12);
+  EXPECT_NEAR(outline::silhouetteSoftness(0.1), outline::SIL_PIXELS * 0.1, 1e-12);
   EXPECT_EQ(outline::silhouetteSoftness(10.0), outline::SIL_DEPTH);
   EXPECT_EQ(outline::silhouetteDetail(0.1), 1.0);
   EXPECT_EQ(outline::silhouetteDetail(0.5), 0.0);
@@ -415,22 +415,14 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
 // base's rim where it shortens the chord to nothing, and the middle untouched from above.
 TEST(Silhouette, TheFlatBasesRimIsAnOutlineToo) {
   const double cut = -0.4;
-  // The ray against the unit sphere cut at y = cut, as in clouds/shading.glsl: (measure, rho^2),
-  // or a negative measure when the ray misses the cut solid.
+  // The ray (unit dir) against the unit sphere cut at y = cut, as clouds/shading.glsl measures
+  // it: (measure, rho^2), the measure negative when the ray misses the cut solid.
   auto measure = [&](glm::dvec3 origin, glm::dvec3 dir) {
     const double b = glm::dot(origin, dir), rho2 = glm::dot(origin, origin) - b * b;
-    if (rho2 >= 1.0) return glm::dvec2(-1.0, rho2);
-    const double half = std::sqrt(1.0 - rho2);
-    double t0 = -b - half, t1 = -b + half;
-    if (dir.y != 0.0) {
-      const double tc = (cut - origin.y) / dir.y;
-      if (dir.y > 0.0) t0 = std::max(t0, tc); else t1 = std::min(t1, tc);
-    } else if (origin.y < cut) {
-      return glm::dvec2(-1.0, rho2);
-    }
-    if (t1 <= t0) return glm::dvec2(-1.0, rho2);
-    return glm::dvec2(outline::silhouetteRim(rho2, (t1 - t0) / (2.0 * half)), rho2);
+    return glm::dvec2(outline::silhouetteRimOfRay(origin, dir, cut), rho2);
   };
+  // A longer direction vector measures the same ray.
+  EXPECT_NEAR(outline::silhouetteRimOfRay({0.2, 0.1, -3.0}, {0.0, 0.0, 7.0}, cut), 0.95, 1e-12);
   // Far above the base, and through the middle from straight above (the chord keeps 0.7 of the
   // sphere's): the sphere's own measure, untouched in the middle.
   EXPECT_NEAR(measure({0.0, 0.5, -5.0}, {0.0, 0.0, 1.0}).x, 0.75, 1e-9);
@@ -453,6 +445,42 @@ TEST(Silhouette, TheFlatBasesRimIsAnOutlineToo) {
   EXPECT_GT(nearTheBaseRim, 3) << "the base's far rim is an outline";
 }
 
+// A flattened particle seen edge-on from afar (800 m wide, 120 m tall, 10 km away, with pixels of
+// 3 mrad, the particle pass's at 1280 x 720 and half resolution): across its top and bottom the
+// rim measure changes by up to ~0.35 per pixel, so a transition sized from the particle's mean
+// radius (~0.3 wide in e) rose within one pixel, drawing the outline in stair steps. Sized from
+// the measured step it spreads over two pixels or more (at most SIL_DEPTH in e, the whole rim
+// band: 0.80-0.83 of the coverage in one pixel, where the mean-radius width gave 1.00 and one
+// partial pixel), at the outline's mean rim and at its deepest. (Uncut: a flat base seen
+// exactly edge-on is a straight line along the pixel rows, which no width can soften.)
+TEST(Silhouette, TheTransitionIsWiderThanAPixelAcrossAFlatParticleSeenEdgeOn) {
+  constexpr double kMaxCoverageStep = 0.9;
+  const glm::dvec3 radii(800.0, 120.0, 800.0), centre(0.0, 30.0, 10000.0);
+  const double pixel = 0.003, cut = -1.0;
+  auto unit = [&](glm::dvec3 v) { return v / radii; };
+  const glm::dvec3 origin = unit(-centre);
+  for (double n : {0.5, 0.0}) {
+    double previous = 0.0, worstStep = 0.0;
+    int partial = 0;
+    for (int k = 0; k < 40; ++k) {
+      // Downwards from above the particle over its top edge (the middle of the image column).
+      const double angle = 0.04 - k * pixel;
+      const glm::dvec3 dir(0.0, std::sin(angle), std::cos(angle));
+      const glm::dvec3 down(0.0, std::cos(angle), -std::sin(angle)), sideways(1.0, 0.0, 0.0);
+      const double e = std::max(outline::silhouetteRimOfRay(origin, unit(dir), cut), 0.0);
+      const double step = outline::silhouetteRimStep(origin, unit(dir), unit(dir + down * pixel), unit(dir + sideways * pixel), cut);
+      const double softness = outline::silhouetteSoftness(step);
+      const double coverage = e > 0.0 ? outline::silhouetteCoverage(e, n, softness, 1.0) : 0.0;
+      worstStep = std::max(worstStep, std::abs(coverage - previous));
+      partial += coverage > 0.02 && coverage < 0.98;
+      previous = coverage;
+    }
+    EXPECT_LT(worstStep, kMaxCoverageStep) << "noise " << n;
+    EXPECT_GE(partial, 2) << "noise " << n;
+    std::printf("edge-on outline, noise %.1f: worst coverage step %.3f, %d partial pixels\n", n, worstStep, partial);
+  }
+}
+
 // What a particle covers must not depend on the resolution it is drawn at: as the pixel grows
 // the billows give way to their mean and the transition widens about the rim, and the disc area
 // kept stays within kAreaDrift of the finest (a panorama and a cube map of one scene, drawn with
@@ -464,7 +492,8 @@ TEST(Silhouette, TheAreaKeptDoesNotDependOnThePixelSize) {
   for (int i = 0; i < 4000; ++i) rays.push_back({uint32_t(rng()), randomDirection(rng)});
   double finest = -1.0;
   for (double pixel : {0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0}) {
-    const double softness = outline::silhouetteSoftness(pixel), detail = outline::silhouetteDetail(pixel);
+    // Near a round outline e = 1 - rho^2 changes by about 2 x the pixel's share of the radius.
+    const double softness = outline::silhouetteSoftness(2.0 * pixel), detail = outline::silhouetteDetail(pixel);
     double kept = 0.0;
     for (const auto& [seed, d] : rays) {
       const double n = outline::silhouetteNoise(d, seed);

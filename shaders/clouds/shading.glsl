@@ -75,13 +75,19 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Vec2 s = ray.scattering;
     // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
     // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
-    Real e = silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
-    // The pixel against the radius of the outline the camera sees (the geometric mean of its
-    // axes: its area is pi x the product of the radii x |dq|): far particles are flat, and seen
-    // from the side a pixel spans more of their height than of their width.
+    Real e = silhouetteRimOfRay(q, dq, cut);
+    // The transition's width from how fast e changes towards the neighbouring pixels (rays a
+    // pixel aside in two directions across the view ray: the same on every device and in the
+    // compute path, which has no derivatives).
+    Vec3 side1 = normalize(cross(dir, abs(dir.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
+    Vec3 side2 = cross(dir, side1);
+    Real pixelAngle = cloudFrame.lut.w;
+    Real softness = silhouetteSoftness(silhouetteRimStep(q, dq, toParticleUnits(p, dir + side1 * pixelAngle),
+                                                         toParticleUnits(p, dir + side2 * pixelAngle), cut));
+    // How much billowing can be drawn: the pixel against the radius of the outline the camera
+    // sees (the geometric mean of its axes: its area is pi x the product of the radii x |dq|).
     Real seenRadius = sqrt(p.axisX.w * p.axisY.w * p.axisZ.w * sqrt(a));
-    Real pixelRadii = cloudFrame.lut.w * max(tMid, 0.0) / seenRadius;
-    Real softness = silhouetteSoftness(pixelRadii), detail = silhouetteDetail(pixelRadii);
+    Real detail = silhouetteDetail(pixelAngle * max(tMid, 0.0) / seenRadius);
     Real outline = 1.0;
     // From inside a particle every ray passes within the camera's distance of the centre, so the
     // rim would cut holes into the fog around the camera: the outline fades out as the camera
@@ -127,7 +133,12 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // CPU (clouds::exitFactor, column.w).
     Real exitFactor = p.column.w;
     Real diffuse = diffuseRadianceTowards(fluxes, dir, cloudFrame.toSun.xyz) * opacity * exitFactor;
-    Vec3 radiance = light.sun.rgb * ((s.x * phase + multiple) * occlusion + diffuse);
+    // The single-scattering LUT holds the whole chord's light: where the outline erodes the chord
+    // its light goes with its opacity (outline x), or a rim of almost no opacity would keep the
+    // whole chord's light, and volume-aware blending, which merges by density, spread that over
+    // the opaque particle behind it: outlines ten times brighter than the cloud, in stair steps.
+    Real single = s.x * outline;
+    Vec3 radiance = light.sun.rgb * ((single * phase + multiple) * occlusion + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
     // field of radiance L sends L back (heuristic scale in lut.y).
     radiance += light.ambient * (cloudFrame.lut.y * opacity);

@@ -53,9 +53,12 @@ CUMULUS_FN Real silhouetteNoise(Vec3 onSphere, UInt seed) {
   return clamp(0.5 + 1.6 * (n - 0.5), 0.0, 1.0);
 }
 
-// The transition's width in e for a pixel that spans pixelRadii of the particle's radius (its
-// angle x its distance / the radius): near the rim e = 1 - rho^2 changes by 2 rho drho, ~2 drho.
-CUMULUS_FN Real silhouetteSoftness(Real pixelRadii) { return clamp(SIL_PIXELS * 2.0 * pixelRadii, SIL_SOFTNESS, SIL_DEPTH); }
+// The transition's width in e for a pixel across which e changes by ePerPixel (the larger of its
+// steps to the pixel's neighbours: silhouetteRimOfRay one pixel aside). Measured, not derived
+// from the particle's size: across a flattened particle seen edge-on, or across the flat base's
+// rim, e changes several times faster than across a round outline of the same area, and a
+// width set from the mean radius left those outlines under a pixel wide, in stair steps.
+CUMULUS_FN Real silhouetteSoftness(Real ePerPixel) { return clamp(SIL_PIXELS * ePerPixel, SIL_SOFTNESS, SIL_DEPTH); }
 
 // How much of the billowing a particle shows: all of it while a pixel spans under 0.15 of its
 // radius (the particle over 13 pixels across), none once a pixel spans 0.4 (5 pixels), where the
@@ -79,6 +82,37 @@ CUMULUS_FN Real silhouetteCoverage(Real e, Real n, Real softness, Real detail) {
 // is at most twice the share left, so the base's rim billows too and is not a smooth, aliased
 // arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
 CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
+
+// The rim measure (silhouetteRim) of the ray origin + t dir, t >= 0 or not, through the unit sphere cut
+// flat at y = cut (origin and dir in its unit-sphere frame; dir need not be unit), or -1 when
+// the ray misses the cut solid. The chord's half length is sqrt(1 - rho^2) / |dir| in t.
+CUMULUS_FN Real silhouetteRimOfRay(Vec3 origin, Vec3 dir, Real cut) {
+  Real a = dot(dir, dir);
+  Real tMid = -dot(origin, dir) / a;
+  Vec3 closest = origin + dir * tMid;
+  Real rho2 = dot(closest, closest);
+  if (rho2 >= 1.0) return -1.0;
+  Real halfChord = sqrt((1.0 - rho2) / a);
+  Real t0 = tMid - halfChord, t1 = tMid + halfChord;
+  if (abs(dir.y) > 1e-9) {
+    Real tc = (cut - origin.y) / dir.y;
+    if (dir.y > 0.0) t0 = max(t0, tc); else t1 = min(t1, tc);
+  } else if (origin.y < cut) {
+    return -1.0;
+  }
+  if (t1 <= t0) return -1.0;
+  return silhouetteRim(rho2, (t1 - t0) / (2.0 * halfChord));
+}
+
+// How much the rim measure changes from the ray along dir to the rays along the pixel's two
+// neighbours (all from origin, in the unit-sphere frame; a ray that misses is on the outline,
+// 0): silhouetteSoftness's ePerPixel.
+CUMULUS_FN Real silhouetteRimStep(Vec3 origin, Vec3 dir, Vec3 neighbour1, Vec3 neighbour2, Real cut) {
+  Real e = max(silhouetteRimOfRay(origin, dir, cut), 0.0);
+  Real e1 = max(silhouetteRimOfRay(origin, neighbour1, cut), 0.0);
+  Real e2 = max(silhouetteRimOfRay(origin, neighbour2, cut), 0.0);
+  return max(abs(e1 - e), abs(e2 - e));
+}
 
 // Whether a ray at rim measure e can be eroded at all (the noise is needed only then).
 CUMULUS_FN bool silhouetteNear(Real e) { return e < SIL_DEPTH; }
