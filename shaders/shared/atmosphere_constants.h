@@ -22,7 +22,7 @@
 #define ATMO_TRANSMITTANCE_STEPS 64
 #define ATMO_MULTISCATTER_STEPS 20
 #define ATMO_MULTISCATTER_DIRS_SQRT 8   // 8 x 8 = 64 directions over the sphere
-#define ATMO_SKYVIEW_STEPS 64
+#define ATMO_SKYVIEW_STEPS 48
 #define ATMO_IRRADIANCE_STEPS 20
 #define ATMO_IRRADIANCE_DIRS 24   // 24 x 24 nodes around the sun, ~60 % above the horizon
 #define ATMO_AERIAL_SUBSTEPS 2
