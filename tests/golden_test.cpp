@@ -448,13 +448,14 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
 // column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
 // they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
-// be at least kEdgesOverBases times the darkest 10 %. Measured 2.39. (2.77 while the outline's
-// eroded rim kept its chord's whole single scattering, which made the brightest pixels; since
-// that light goes with the rim's opacity the factor darkens edges and bases alike, 2.32 without
-// it, so this checks the contrast; LightOcclusion.StoresTheExitFactorOfEachParticle and
-// Diffusion.ObliqueSlabMatchesMonteCarlo check the factor.)
+// be at least kEdgesOverBases times the darkest 10 %. Measured 2.40; 2.32 with the shader's exit
+// factor set to 1 (measured at d8e24c5), so the bound sits between them and a shader that drops
+// column.w fails here. (2.77 while the outline's eroded rim kept its chord's whole single
+// scattering, which made the brightest pixels. The renders are the same bytes on every run.)
+// LightOcclusion.StoresTheExitFactorOfEachParticle and Diffusion.ObliqueSlabMatchesMonteCarlo
+// check the factor on the CPU.
 TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
-  constexpr double kEdgesOverBases = 2.2;
+  constexpr double kEdgesOverBases = 2.35;
   RenderRequest req = loadScene("default");
   const image::FloatImage img = render(req);
   RenderRequest clear = req;

@@ -390,7 +390,8 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_READ_BIT);
   vk::timedPass(timer, cmd, "clouds.composite", [&](VkCommandBuffer c) {
-    vk::dispatch(c, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1}, {64, 4, 1});
+    vk::dispatch(c, composite_, compositeSet, &hasDepth, sizeof hasDepth, {e.width, e.height, 1},
+                 {CLOUD_COMPOSITE_GROUP_X, CLOUD_COMPOSITE_GROUP_Y, 1});
   });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
               VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);

@@ -18,7 +18,7 @@
 #include "shared/cloud_bindings.h"
 // 64 x 4 rather than 8 x 8: measured 4 % (quiet machine) to 13 % (loaded) cheaper on lavapipe,
 // same image; renderer/clouds/cloud_pass.cpp dispatches with the same size.
-layout(local_size_x = 64, local_size_y = 4) in;
+layout(local_size_x = CLOUD_COMPOSITE_GROUP_X, local_size_y = CLOUD_COMPOSITE_GROUP_Y) in;
 layout(binding = CLOUD_COMPOSITE_SKYVIEW, rgba32f) uniform readonly image2D skyViewLut;
 layout(binding = CLOUD_COMPOSITE_CLOUDS, rgba16f) uniform readonly image2D cloudImage;
 layout(binding = CLOUD_COMPOSITE_DEPTH, r32f) uniform readonly image2D cloudDepth;

@@ -75,25 +75,23 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Vec2 s = ray.scattering;
     // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
     // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
-    Real e = silhouetteRimOfRay(q, dq, cut);
-    // The transition's width from how fast e changes towards the neighbouring pixels (rays a
-    // pixel aside in two directions across the view ray: the same on every device and in the
-    // compute path, which has no derivatives).
-    Vec3 side1 = normalize(cross(dir, abs(dir.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
-    Vec3 side2 = cross(dir, side1);
-    Real pixelAngle = cloudFrame.lut.w;
-    Real softness = silhouetteSoftness(silhouetteRimStep(q, dq, toParticleUnits(p, dir + side1 * pixelAngle),
-                                                         toParticleUnits(p, dir + side2 * pixelAngle), cut));
+    Real e = silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
     // How much billowing can be drawn: the pixel against the radius of the outline the camera
     // sees (the geometric mean of its axes: its area is pi x the product of the radii x |dq|).
+    Real pixelAngle_rad = cloudFrame.lut.w;
     Real seenRadius = sqrt(p.axisX.w * p.axisY.w * p.axisZ.w * sqrt(a));
-    Real detail = silhouetteDetail(pixelAngle * max(tMid, 0.0) / seenRadius);
+    Real detail = silhouetteDetail(pixelAngle_rad * max(tMid, 0.0) / seenRadius);
     Real outline = 1.0;
     // From inside a particle every ray passes within the camera's distance of the centre, so the
     // rim would cut holes into the fog around the camera: the outline fades out as the camera
     // comes within 1.3 of the radius and is gone at 0.9 (the particle grows to its ellipsoid).
     Real outside = smoothstep(0.81, 1.69, dot(q, q));
     if (outside > 0.0 && silhouetteNear(e)) {
+      // The transition's width from how fast e changes towards the neighbouring pixels (rays a
+      // pixel aside across the view ray: the same on every device and in the compute path, which
+      // has no derivatives).
+      Real softness = silhouetteSoftness(silhouetteRimStep(q, e, toParticleUnits(p, dir + silhouettePixelSide(dir, 0) * pixelAngle_rad),
+                                                           toParticleUnits(p, dir + silhouettePixelSide(dir, 1) * pixelAngle_rad), cut));
       Vec3 middle = q + dq * (0.5 * (t0Solid + t1Solid));
       Real n = detail > 0.0 ? silhouetteNoise(middle * inversesqrt(max(dot(middle, middle), 1e-12)), UInt(p.column.z)) : 0.5;
       outline = mix(1.0, silhouetteCoverage(e, n, softness, detail), outside);

@@ -1,6 +1,6 @@
 // A particle's outline broken into billows: per pixel, where the view ray passes near the rim of
-// the particle's unit sphere, its optical depth is scaled by silhouetteCoverage, which moves the
-// rim inwards by a noise on the sphere. Shared by the GPU and the CPU (see shared/prelude.h).
+// the particle's unit sphere, its opacity (and the single scattering that goes with it) is
+// scaled by silhouetteCoverage, which moves the rim inwards by a noise on the sphere. Shared by the GPU and the CPU (see shared/prelude.h).
 //
 // Why per pixel: the optical-depth LUT holds the reference particle's density averaged along
 // each chord, and a cumulus particle is so thick (tau ~ 25 through the middle) that even a chord
@@ -54,7 +54,7 @@ CUMULUS_FN Real silhouetteNoise(Vec3 onSphere, UInt seed) {
 }
 
 // The transition's width in e for a pixel across which e changes by ePerPixel (the larger of its
-// steps to the pixel's neighbours: silhouetteRimOfRay one pixel aside). Measured, not derived
+// steps to the pixel's neighbours: silhouetteRimStep). Measured, not derived
 // from the particle's size: across a flattened particle seen edge-on, or across the flat base's
 // rim, e changes several times faster than across a round outline of the same area, and a
 // width set from the mean radius left those outlines under a pixel wide, in stair steps.
@@ -83,35 +83,47 @@ CUMULUS_FN Real silhouetteCoverage(Real e, Real n, Real softness, Real detail) {
 // arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
 CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
 
-// The rim measure (silhouetteRim) of the ray origin + t dir, t >= 0 or not, through the unit sphere cut
-// flat at y = cut (origin and dir in its unit-sphere frame; dir need not be unit), or -1 when
-// the ray misses the cut solid. The chord's half length is sqrt(1 - rho^2) / |dir| in t.
-CUMULUS_FN Real silhouetteRimOfRay(Vec3 origin, Vec3 dir, Real cut) {
+// The rim measure of the ray origin + t dir through the unit sphere cut flat at y = cut (origin
+// and dir in its unit-sphere frame; dir need not be unit), extended below 0 outside the cut
+// solid's outline, continuously: 1 - rho^2 (< 0) where the ray misses the sphere, twice the
+// (negative) share of the chord the base leaves where it cuts the chord away. Inside, it is
+// silhouetteRim. The chord's half length is sqrt(1 - rho^2) / |dir| in t.
+CUMULUS_FN Real silhouetteRimSigned(Vec3 origin, Vec3 dir, Real cut) {
   Real a = dot(dir, dir);
   Real tMid = -dot(origin, dir) / a;
   Vec3 closest = origin + dir * tMid;
   Real rho2 = dot(closest, closest);
-  if (rho2 >= 1.0) return -1.0;
+  if (rho2 >= 1.0) return 1.0 - rho2;
   Real halfChord = sqrt((1.0 - rho2) / a);
   Real t0 = tMid - halfChord, t1 = tMid + halfChord;
   if (abs(dir.y) > 1e-9) {
     Real tc = (cut - origin.y) / dir.y;
     if (dir.y > 0.0) t0 = max(t0, tc); else t1 = min(t1, tc);
   } else if (origin.y < cut) {
-    return -1.0;
+    return min(1.0 - rho2, 2.0 * (origin.y - cut));  // level with the base and under it
   }
-  if (t1 <= t0) return -1.0;
-  return silhouetteRim(rho2, (t1 - t0) / (2.0 * halfChord));
+  return min(1.0 - rho2, (t1 - t0) / halfChord);
 }
 
-// How much the rim measure changes from the ray along dir to the rays along the pixel's two
-// neighbours (all from origin, in the unit-sphere frame; a ray that misses is on the outline,
-// 0): silhouetteSoftness's ePerPixel.
-CUMULUS_FN Real silhouetteRimStep(Vec3 origin, Vec3 dir, Vec3 neighbour1, Vec3 neighbour2, Real cut) {
-  Real e = max(silhouetteRimOfRay(origin, dir, cut), 0.0);
-  Real e1 = max(silhouetteRimOfRay(origin, neighbour1, cut), 0.0);
-  Real e2 = max(silhouetteRimOfRay(origin, neighbour2, cut), 0.0);
-  return max(abs(e1 - e), abs(e2 - e));
+// The rim measure (silhouetteRim) of the ray, or -1 when it misses the cut solid.
+CUMULUS_FN Real silhouetteRimOfRay(Vec3 origin, Vec3 dir, Real cut) {
+  Real e = silhouetteRimSigned(origin, dir, cut);
+  return e > 0.0 ? min(e, 1.0) : -1.0;
+}
+
+// The directions a pixel aside from unit view direction dir, k = 0 or 1 (unit, across the view
+// and each other), times the pixel's angle: where silhouetteRimStep looks.
+CUMULUS_FN Vec3 silhouettePixelSide(Vec3 dir, int k) {
+  Vec3 side = normalize(cross(dir, abs(dir.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
+  return k == 0 ? side : cross(dir, side);
+}
+
+// How much the rim measure changes from the pixel's ray (measure e) to the rays along its two
+// neighbours (from origin, in the unit-sphere frame): silhouetteSoftness's ePerPixel. Outside the
+// outline the signed measure goes on falling, so the outermost pixel sees the full step to a
+// neighbour that misses, on whichever side of the particle the neighbours lie.
+CUMULUS_FN Real silhouetteRimStep(Vec3 origin, Real e, Vec3 neighbour1, Vec3 neighbour2, Real cut) {
+  return max(abs(silhouetteRimSigned(origin, neighbour1, cut) - e), abs(silhouetteRimSigned(origin, neighbour2, cut) - e));
 }
 
 // Whether a ray at rim measure e can be eroded at all (the noise is needed only then).

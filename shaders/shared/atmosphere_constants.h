@@ -24,7 +24,7 @@
 #define ATMO_MULTISCATTER_DIRS_SQRT 8   // 8 x 8 = 64 directions over the sphere
 // Sky view: the midpoint error goes as 1/steps^2; at 48 steps 0.33 % off 4x the steps, and over
 // the whole table 0.54 % worst (0.87 % with the sun just below the horizon), 0.04 % mean off
-// 1024 steps. 64 steps (0.34 % worst) cost a third more for no visible change.
+// 1024 steps. 64 steps (0.34 % worst off 1024) cost a third more for no visible change.
 #define ATMO_SKYVIEW_STEPS 48
 #define ATMO_IRRADIANCE_STEPS 20
 #define ATMO_IRRADIANCE_DIRS 24   // 24 x 24 nodes around the sun, ~60 % above the horizon

@@ -33,6 +33,9 @@
 #define CLOUD_RESOLVE_BEHIND 2
 #define CLOUD_RESOLVE_OUT 3
 #define CLOUD_RESOLVE_DEPTH 4                // R32F: distance to the nearest cloud layer's front
+// The composite's workgroup: rows of 64 pixels (4-13 % faster on lavapipe than 8 x 8 tiles).
+#define CLOUD_COMPOSITE_GROUP_X 64
+#define CLOUD_COMPOSITE_GROUP_Y 4
 #define CLOUD_COMPOSITE_SKYVIEW 0            // the atmosphere's sky-view table (the sky is computed here)
 #define CLOUD_COMPOSITE_CLOUDS 1             // at the particles' resolution
 #define CLOUD_COMPOSITE_OUT 2
