@@ -36,26 +36,15 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
   Vec3 rel = -p.centre_m.xyz;
   Vec3 q = toParticleUnits(p, rel);
   Vec3 dq = toParticleUnits(p, dir);
-  // |q + t dq| = 1 with t in metres along the world ray: a t^2 + 2 b t + c = 0. The
-  // discriminant b^2 - a c cancels badly for far particles (|q| ~ 200 at 40 km) in float; the
-  // same value as a (1 - |closest point|^2) does not.
-  Real a = dot(dq, dq), b = dot(q, dq);
-  Real tMid = -b / a;
-  Vec3 closest = q + dq * tMid;
-  Real disc = a * (1.0 - dot(closest, closest));
-  if (disc <= 0.0) return f;
-  Real halfChord = sqrt(disc) / a;
-  // The chord of the cut solid (sphere and flat base), then what the camera and the ground let
-  // be seen of it.
-  Real t0Solid = tMid - halfChord, t1Solid = tMid + halfChord;
-  // Flat base: keep the part of the chord above the cut plane y = extra.y of the unit sphere.
+  // The chord of the cut solid (sphere and flat base at y = extra.y of the unit sphere), t in
+  // metres along the world ray (lib/silhouette.glsl), then what the camera and the ground let be
+  // seen of it.
+  Real a = dot(dq, dq);
   Real cut = p.extra.y;
-  if (abs(dq.y) > 1e-9) {
-    Real tc = (cut - q.y) / dq.y;
-    if (dq.y > 0.0) t0Solid = max(t0Solid, tc); else t1Solid = min(t1Solid, tc);
-  } else if (q.y < cut) {
-    return f;
-  }
+  CutSphereChord chord = cutSphereChord(q, dq, cut);
+  if (chord.rho2 >= 1.0 || chord.levelBelow) return f;
+  Real tMid = chord.tMid, halfChord = chord.halfChord;
+  Real t0Solid = chord.t0, t1Solid = chord.t1;
   Real t0 = max(t0Solid, 0.0);  // the camera may be inside the particle
   Real t1 = min(t1Solid, ground);
   if (t1 <= t0) return f;
@@ -75,7 +64,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Vec2 s = ray.scattering;
     // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
     // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
-    Real e = silhouetteRim(dot(closest, closest), (t1Solid - t0Solid) / (2.0 * halfChord));
+    Real e = silhouetteRim(chord.rho2, (t1Solid - t0Solid) / (2.0 * halfChord));
     // How much billowing can be drawn: the pixel against the radius of the outline the camera
     // sees (the geometric mean of its axes: its area is pi x the product of the radii x |dq|).
     Real pixelAngle_rad = cloudFrame.lut.w;

@@ -83,26 +83,46 @@ CUMULUS_FN Real silhouetteCoverage(Real e, Real n, Real softness, Real detail) {
 // arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
 CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
 
-// The rim measure of the ray origin + t dir through the unit sphere cut flat at y = cut (origin
-// and dir in its unit-sphere frame; dir need not be unit), extended below 0 outside the cut
-// solid's outline, continuously: 1 - rho^2 (< 0) where the ray misses the sphere, twice the
-// (negative) share of the chord the base leaves where it cuts the chord away. Inside, it is
-// silhouetteRim. The chord's half length is sqrt(1 - rho^2) / |dir| in t.
-CUMULUS_FN Real silhouetteRimSigned(Vec3 origin, Vec3 dir, Real cut) {
+// The ray origin + t dir against the unit sphere cut flat at y = cut (origin and dir in its
+// unit-sphere frame; dir need not be unit, t is in its units): the closest approach and the
+// chord, of the sphere and of the cut solid. |q + t dq| = 1 is a t^2 + 2 b t + c = 0; its
+// discriminant b^2 - a c cancels badly for far particles (|origin| ~ 200 at 40 km) in float, the
+// same value as a (1 - rho^2) does not. The particle shading takes its chord from here too.
+struct CutSphereChord {
+  Real tMid;        // the closest approach
+  Real rho2;        // its squared distance from the centre
+  Real halfChord;   // half the sphere's chord (0 when the ray misses it)
+  Real t0, t1;      // the cut solid's chord (t1 <= t0: none)
+  bool levelBelow;  // the ray runs level with the base and under it
+};
+CUMULUS_FN CutSphereChord cutSphereChord(Vec3 origin, Vec3 dir, Real cut) {
+  CutSphereChord c;
   Real a = dot(dir, dir);
-  Real tMid = -dot(origin, dir) / a;
-  Vec3 closest = origin + dir * tMid;
-  Real rho2 = dot(closest, closest);
-  if (rho2 >= 1.0) return 1.0 - rho2;
-  Real halfChord = sqrt((1.0 - rho2) / a);
-  Real t0 = tMid - halfChord, t1 = tMid + halfChord;
+  c.tMid = -dot(origin, dir) / a;
+  Vec3 closest = origin + dir * c.tMid;
+  c.rho2 = dot(closest, closest);
+  c.halfChord = sqrt(max(a * (1.0 - c.rho2), 0.0)) / a;
+  c.t0 = c.tMid - c.halfChord;
+  c.t1 = c.tMid + c.halfChord;
+  c.levelBelow = false;
   if (abs(dir.y) > 1e-9) {
     Real tc = (cut - origin.y) / dir.y;
-    if (dir.y > 0.0) t0 = max(t0, tc); else t1 = min(t1, tc);
+    if (dir.y > 0.0) c.t0 = max(c.t0, tc); else c.t1 = min(c.t1, tc);
   } else if (origin.y < cut) {
-    return min(1.0 - rho2, 2.0 * (origin.y - cut));  // level with the base and under it
+    c.levelBelow = true;
   }
-  return min(1.0 - rho2, (t1 - t0) / halfChord);
+  return c;
+}
+
+// The rim measure of the ray origin + t dir through the unit sphere cut flat at y = cut (as
+// cutSphereChord), extended below 0 outside the cut solid's outline, continuously: 1 - rho^2
+// (< 0) where the ray misses the sphere, twice the (negative) share of the chord the base leaves
+// where it cuts the chord away. Inside, it is silhouetteRim.
+CUMULUS_FN Real silhouetteRimSigned(Vec3 origin, Vec3 dir, Real cut) {
+  CutSphereChord c = cutSphereChord(origin, dir, cut);
+  if (c.rho2 >= 1.0) return 1.0 - c.rho2;
+  if (c.levelBelow) return min(1.0 - c.rho2, 2.0 * (origin.y - cut));  // level with the base and under it
+  return min(1.0 - c.rho2, (c.t1 - c.t0) / c.halfChord);
 }
 
 // The rim measure (silhouetteRim) of the ray, or -1 when it misses the cut solid.
