@@ -10,6 +10,7 @@
 #include "clouds/field.hpp"
 #include "clouds/silhouette_lib.hpp"
 #include "clouds/shadow.hpp"
+#include "clouds/sun_depth_lib.hpp"
 #include "clouds/tiles.hpp"
 #include "lut/noise.hpp"
 #include "lut/particle_lib.hpp"
@@ -300,6 +301,15 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
   EXPECT_GT(under.x, 0.1) << "in the cloud's shadow, diffuse light still arrives";
   const glm::dvec2 onTop = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, g);
   EXPECT_GT(onTop.y, 0.5 * ref::diffuseFluxes(0.0, others, g).y);
+  // Where more of the beam reaches the point than the column's depth lets through (the per-pixel
+  // sunlight), the diffuse light away from the sun gives that much up: direct and diffuse
+  // together stay the slab's.
+  const double slab = ref::diffuseFluxes(others + 2.0, 2.0, g).x + std::exp(-others - 2.0);
+  for (double direct : {std::exp(-others), 0.01, 0.1, 0.3}) {
+    const glm::dvec2 lit = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, direct, g);
+    const double total = lit.x + ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0);
+    EXPECT_NEAR(total, std::max(slab, ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0)), 1e-12) << direct;
+  }
   // A viewer looking towards the sun sees the stream that travels away from it, and the other way.
   const glm::dvec3 toSun(0.0, 1.0, 0.0);
   EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, toSun, toSun), 1.0 / 3.14159265358979323846, 1e-12);
@@ -849,6 +859,146 @@ TEST(SunShadowMap, AParticleShadowsTheAirBelowItByItsChord) {
   const double u = m.origin_m.x + glm::dot(cam, m.axisU), v = m.origin_m.y + glm::dot(cam, m.axisV);
   EXPECT_NEAR(u / 100.0, std::round(u / 100.0), 1e-9);
   EXPECT_NEAR(v / 100.0, std::round(v / 100.0), 1e-9);
+}
+
+namespace sundepthtest {
+glm::dvec3 toParticleUnits(const lut::gpu::CloudParticle& p, glm::dvec3 v) {
+  return {glm::dot(v, glm::dvec3(glm::vec3(p.axisX))) / p.axisX.w, glm::dot(v, glm::dvec3(glm::vec3(p.axisY))) / p.axisY.w,
+          glm::dot(v, glm::dvec3(glm::vec3(p.axisZ))) / p.axisZ.w};
+}
+// The optical depth from the sun down to coordinate s along the ray through (u, v) of `m`,
+// summed over every particle's chord above its flat base (the exact value the knots sample).
+double bruteTau(const std::vector<lut::gpu::CloudParticle>& ps, const SunDepthMap& m, glm::dvec3 toSun, glm::dvec2 uv, double s) {
+  double tau = 0.0;
+  const glm::dvec3 origin = uv.x * m.axisU + uv.y * m.axisV + s * toSun;
+  for (const auto& p : ps) {
+    const glm::dvec3 c(glm::vec3(p.centre_m));
+    const glm::dvec3 q = toParticleUnits(p, origin - c), dq = toParticleUnits(p, toSun);
+    const sundepth::CutSphereChord chord = sundepth::cutSphereChord(q, dq, double(p.extra.y));
+    if (chord.rho2 >= 1.0 || chord.levelBelow) continue;
+    const double t0 = std::max(chord.t0, 0.0), t1 = chord.t1;
+    if (t1 > t0) tau += double(p.centre_m.w) * kMeanChordDensity * (t1 - t0);
+  }
+  return tau;
+}
+glm::dvec2 texelCentre(const SunDepthMap& m, int x, int y) { return m.origin_m + (glm::dvec2(x, y) + 0.5) * m.texel_m; }
+}  // namespace sundepthtest
+
+// One tilted ellipsoid cut by its flat base: along each texel's ray the depth is linear over the
+// chord and flat below it, so the map reads it exactly (to the float rounding of the stored
+// coordinates, within 2 mm at these distances: kFloatTau of depth), above, inside and below the
+// particle, except that it reads 0 until the depth reaches SUN_DEPTH_TOP_TAU.
+TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
+  using namespace sundepthtest;
+  constexpr double kFloatTau = 1e-3;
+  lut::gpu::CloudParticle p{};
+  const glm::dvec3 ax = glm::normalize(glm::dvec3(1.0, 0.0, 0.3)), ay(0.0, 1.0, 0.0), az = glm::cross(ax, ay);
+  p.centre_m = glm::vec4(300.0f, 1800.0f, -2000.0f, 0.06f);
+  p.axisX = glm::vec4(glm::vec3(ax), 500.0f);
+  p.axisY = glm::vec4(glm::vec3(ay), 300.0f);
+  p.axisZ = glm::vec4(glm::vec3(az), 350.0f);
+  p.extra = glm::vec4(0.0f, -0.4f, 0.0f, 0.0f);  // the base at 0.4 of the vertical radius below the centre
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.4, 0.5, -0.7));
+  const SunDepthMap m = computeSunDepthMap({p}, toSun, {0.0, 2.0, 0.0}, 96, 40.0);
+  int hit = 0, thin = 0, checked = 0;
+  for (int y = 0; y < m.size; ++y)
+    for (int x = 0; x < m.size; ++x) {
+      const glm::vec4 texel = m.texels[size_t(y) * size_t(m.size) + size_t(x)];
+      const glm::dvec2 uv = texelCentre(m, x, y);
+      const double total = bruteTau({p}, m, toSun, uv, -1e5);
+      if (total < sundepth::SUN_DEPTH_TOP_TAU) {
+        EXPECT_EQ(texel.x, float(-sundepth::SUN_DEPTH_EMPTY)) << x << ", " << y;
+        EXPECT_NEAR(texel.w, total, kFloatTau);
+        continue;
+      }
+      ++hit;
+      if (total < sundepth::sunDepthKnotTau(2)) ++thin;
+      EXPECT_NEAR(texel.w, total, kFloatTau);
+      // From 1 km above the top to 2 km below it (well below the bottom).
+      for (double s = double(texel.x) + 1000.0; s > double(texel.x) - 3000.0; s -= 37.0) {
+        const double exact = bruteTau({p}, m, toSun, uv, s), read = sundepth::sunDepthTau(glm::dvec4(texel), s);
+        const double top = exact <= sundepth::SUN_DEPTH_TOP_TAU + kFloatTau ? exact : 0.0;  // read as 0
+        ASSERT_NEAR(read, exact, top + kFloatTau) << x << ", " << y << " s " << s;
+        ++checked;
+      }
+    }
+  EXPECT_GT(hit, 200);
+  EXPECT_GT(thin, 20);  // columns under one knot or both, near the outline
+  EXPECT_GT(checked, 30000);
+}
+
+// A real cloud field: at its knots every column's depth is the knot's value (the event walk
+// finds the crossings exactly), and its whole depth is the sum of its chords; between knots the
+// linear reading is off where chords start or end, and the sunlight it gives, exp(-tau), stays
+// within kTransmittanceError of the exact one (kMeanTransmittanceError on average). Measured:
+// worst 0.17, mean 0.0002 over 35 600 points (0.57 while the top was where the first chord
+// starts: a grazing tip high above made the gap below it read as shadow).
+TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
+  using namespace sundepthtest;
+  constexpr double kKnotTau = 2e-3;  // float coordinates (2 mm x extinctions up to 0.1 per m) and the sums
+  constexpr double kTransmittanceError = 0.25;
+  constexpr double kMeanTransmittanceError = 0.01;
+  CloudSettings s = settings(0.6);
+  const glm::dvec3 cam(0.0, 2.0, 0.0);
+  std::vector<lut::gpu::CloudParticle> ps = buildParticles(s, cam);
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.35, -0.9));
+  const SunDepthMap m = computeSunDepthMap(ps, toSun, cam, 128, 100.0);
+  // The particles that can reach the map (the brute force needs no more).
+  std::vector<lut::gpu::CloudParticle> near;
+  for (const auto& p : ps) {
+    const glm::dvec3 c(glm::vec3(p.centre_m));
+    const double r = std::max({p.axisX.w, p.axisY.w, p.axisZ.w});
+    const glm::dvec2 uv(glm::dot(c, m.axisU) - m.origin_m.x, glm::dot(c, m.axisV) - m.origin_m.y);
+    if (uv.x > -r && uv.y > -r && uv.x < m.size * m.texel_m + r && uv.y < m.size * m.texel_m + r) near.push_back(p);
+  }
+  ASSERT_GT(near.size(), 200u);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> texelIndex(0, m.size - 1);
+  double worst = 0.0, sum = 0.0;
+  int n = 0, columns = 0;
+  for (int i = 0; i < 400; ++i) {
+    const int x = texelIndex(rng), y = texelIndex(rng);
+    const glm::vec4 texel = m.texels[size_t(y) * size_t(m.size) + size_t(x)];
+    if (texel.x == float(-sundepth::SUN_DEPTH_EMPTY)) continue;
+    ++columns;
+    const glm::dvec2 uv = texelCentre(m, x, y);
+    const double total = bruteTau(near, m, toSun, uv, -1e6);
+    EXPECT_NEAR(texel.w, total, kKnotTau * std::max(1.0, total)) << x << ", " << y;
+    for (int k = 0; k < 3; ++k)
+      if (total >= sundepth::sunDepthKnotTau(k)) {
+        EXPECT_NEAR(bruteTau(near, m, toSun, uv, double(texel[k])), sundepth::sunDepthKnotTau(k), kKnotTau) << x << ", " << y << " knot " << k;
+      }
+    for (int j = 0; j < 100; ++j) {
+      const double sv = double(texel.x) + 200.0 - j * 60.0;
+      const double exact = bruteTau(near, m, toSun, uv, sv), read = sundepth::sunDepthTau(glm::dvec4(texel), sv);
+      const double err = std::abs(std::exp(-read) - std::exp(-exact));
+      worst = std::max(worst, err);
+      sum += err;
+      ++n;
+    }
+  }
+  ASSERT_GT(columns, 100);
+  std::printf("sun depth map: %d columns, worst transmittance error %.4f, mean %.5f over %d points\n", columns, worst, sum / n, n);
+  EXPECT_LT(worst, kTransmittanceError);
+  EXPECT_LT(sum / n, kMeanTransmittanceError);
+}
+
+// The same chords in any order give the same bytes (the map's bands and the particles' order
+// must not show in the render).
+TEST(SunDepthMap, KnotsDoNotDependOnTheChordsOrder) {
+  std::vector<SunChord> chords = {{100.0, 400.0, 0.02}, {250.0, 900.0, 0.05}, {-300.0, 120.0, 0.01}, {250.0, 400.0, 0.03}, {950.0, 1000.0, 0.2}};
+  const glm::vec4 first = sunDepthKnots(chords);
+  std::mt19937 rng(5);
+  for (int i = 0; i < 20; ++i) {
+    std::shuffle(chords.begin(), chords.end(), rng);
+    const glm::vec4 again = sunDepthKnots(chords);
+    EXPECT_EQ(std::memcmp(&first, &again, sizeof first), 0);
+  }
+  // Above the top nothing, then 0.2 per m from 1000 m down: tau 0.05 at 999.75 m, 1 at 995 m;
+  // the whole depth is 0.02 x 300 + 0.05 x 650 + 0.01 x 420 + 0.03 x 150 + 0.2 x 50 = 57.2.
+  EXPECT_NEAR(first.x, 999.75, 1e-3);
+  EXPECT_NEAR(first.y, 995.0, 1e-3);
+  EXPECT_NEAR(first.w, 57.2, 1e-4);
 }
 
 namespace proxy {

@@ -474,6 +474,44 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
   EXPECT_GT(edges, kEdgesOverBases * bases);
 }
 
+// Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
+// peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
+// degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.03; 2.14 while the
+// direct sunlight was one value per particle (5bef148), from its centre, which at this sun
+// lies 45-110 optical depths deep in most clouds (the per-pixel sun depth map,
+// shaders/lib/sun_depth.glsl, reaches the sunlit sides).
+TEST(GoldenClouds, BackLitCloudsGlowNearTheSun) {
+  constexpr double kNearOverFar = 3.0;
+  const RenderRequest req = loadScene("clouds_backlit");
+  const image::FloatImage img = render(req);
+  RenderRequest clear = req;
+  clear.clouds.coverage = 0.0;
+  const image::FloatImage sky = render(clear);
+  ASSERT_FALSE(img.empty());
+  int sunX = 0, sunY = 0;
+  for (int y = 0; y < kHeight / 2; ++y)
+    for (int x = 0; x < kWidth; ++x)
+      if (luminance(at(sky, x, y)) > luminance(at(sky, sunX, sunY))) sunX = x, sunY = y;
+  std::vector<double> near, far;
+  for (int y = 0; y < kHeight * 52 / 100; ++y)  // above the horizon
+    for (int x = 0; x < kWidth; ++x) {
+      const double c = luminance(at(img, x, y)), s = luminance(at(sky, x, y));
+      if (std::abs(c - s) <= 0.05 * s) continue;  // no cloud
+      const double r = std::hypot(double(x - sunX), double(y - sunY)) / kWidth;
+      if (r < 0.12) near.push_back(c);
+      if (r > 0.3) far.push_back(c);
+    }
+  ASSERT_GT(near.size(), 100u);
+  ASSERT_GT(far.size(), 1000u);
+  std::nth_element(near.begin(), near.begin() + near.size() / 2, near.end());
+  std::nth_element(far.begin(), far.begin() + far.size() / 2, far.end());
+  const double nearMedian = near[near.size() / 2], farMedian = far[far.size() / 2];
+  std::printf("back-lit: sun at (%d, %d), clouds near it %.4f (%zu px), far from it %.4f (%zu px), ratio %.2f\n", sunX, sunY, nearMedian,
+              near.size(), farMedian, far.size(), nearMedian / farMedian);
+  EXPECT_GT(nearMedian, kNearOverFar * farMedian);
+}
+
 TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // Thick cumulus tops reflect most of the sunlight (a slab of vertical optical depth ~36 at the
   // sun's 35 degrees reflects ~0.8 of what reaches a unit of its area, Diffusion.Oblique...), the

@@ -19,7 +19,7 @@ constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
       {CLOUD_BINDING_SKY_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {CLOUD_BINDING_TRANSMITTANCE, kStorageImage}, \
       {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
       {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, \
-      {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
+      {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {CLOUD_BINDING_SUN_DEPTH, kStorageImage}
 constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
 constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
@@ -135,7 +135,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                          vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage,
-                         const SunShadowMap* shadow) {
+                         const SunShadowMap* shadow, const SunDepthMap* sunDepth) {
   if (downscale != 1 && downscale != 2 && downscale != 4)
     return makeError(ErrorKind::InvalidArgument, "cloud downscale must be 1, 2 or 4, got " + std::to_string(downscale));
   // Rounded up: the viewport maps the whole frame onto it either way.
@@ -185,6 +185,15 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     for (int c = 0; c < 4; ++c) shadowHalves[4 * i + size_t(c)] = glm::packHalf1x16(t[c]);
   }
   CUMULUS_TRY(shadowMap_.upload(ctx_, shadowHalves.data(), shadowHalves.size() * sizeof(uint16_t)));
+  // The sun depth map (one empty texel when there is none: the binding stays valid).
+  const uint32_t nd = sunDepth ? uint32_t(sunDepth->size) : 1u;
+  if (!sunDepth_.get() || sunDepth_.extent().width != nd) {
+    sunDepth_ = vk::Image();
+    CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+  }
+  const std::vector<glm::vec4> emptyDepth(1, glm::vec4(-1e30f, -1e30f, -1e30f, 0.0f));
+  const std::vector<glm::vec4>& depthTexels = sunDepth ? sunDepth->texels : emptyDepth;
+  CUMULUS_TRY(sunDepth_.upload(ctx_, depthTexels.data(), depthTexels.size() * sizeof(glm::vec4)));
   const vk::Extent3 shaftSize{std::max(1u, (outputSize.width + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE),
                               std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};
   if (!shaftImage_.get() || shaftImage_.extent().width != shaftSize.width || shaftImage_.extent().height != shaftSize.height) {
@@ -289,7 +298,8 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::storageImage(CLOUD_BINDING_AERIAL_INSCATTER, atm.aerialInscatter()),
                           Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_),
-                          Bind::buffer_(CLOUD_BINDING_VISIBLE, visibleBuffer_)};
+                          Bind::buffer_(CLOUD_BINDING_VISIBLE, visibleBuffer_),
+                          Bind::storageImage(CLOUD_BINDING_SUN_DEPTH, sunDepth_)};
   CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
   std::vector<Bind> cullBinds = pb;
   cullBinds.push_back(Bind::buffer_(CLOUD_BINDING_DRAW, drawBuffer_));

@@ -50,10 +50,11 @@ class CloudPass {
   // The particles are drawn at 1/downscale (1, 2 or 4) of outputSize and upsampled.
   // flatCoverage: the distant flat layer's coverage (frame.flatLayer and coverageMap describe
   // it), or null when it is off; shadow: the clouds' shadow for light shafts (frame.shafts and
-  // shadowAxis* describe it), or null.
+  // shadowAxis* describe it), or null; sunDepth: the sun depth map (frame.sunDepth, on the
+  // shadow map's axes), or null (frame.sunDepth.w must then be 0).
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                 vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage = nullptr,
-                const SunShadowMap* shadow = nullptr);
+                const SunShadowMap* shadow = nullptr, const SunDepthMap* sunDepth = nullptr);
 
   // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
   // record() (RGBA16F).
@@ -72,7 +73,7 @@ class CloudPass {
   vk::Program particles_, composite_, light_, cull_;
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
-  vk::Image coverage_, shadowMap_, shaftImage_;
+  vk::Image coverage_, shadowMap_, shaftImage_, sunDepth_;
   vk::Image flatK_, flatE_;  // the distant flat layer at the shafts' resolution (shafts.comp)
   vk::Program shafts_;
   vk::UniqueSampler linearClampSampler_;

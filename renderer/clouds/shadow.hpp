@@ -10,11 +10,15 @@
 
 namespace cumulus::clouds {
 
-struct SunShadowMap {
-  int size = 0;
+// A light-space grid of square texels across the sun's rays.
+struct LightSpaceGrid {
+  int size = 0;  // texels per side
   double texel_m = 0.0;
-  glm::dvec3 axisU{1.0, 0.0, 0.0}, axisV{0.0, 0.0, 1.0};  // unit, orthogonal to the sun direction
+  glm::dvec3 axisU{1.0, 0.0, 0.0}, axisV{0.0, 0.0, 1.0};  // unit, orthogonal to the sun direction (lightSpaceAxes)
   glm::dvec2 origin_m{0.0};  // (u, v) of texel (0, 0)'s corner, camera-relative
+};
+
+struct SunShadowMap : LightSpaceGrid {
   // Per texel: transmittance along the sun ray through the texel centre, and the span of that
   // ray (coordinate along toSun, camera-relative, km) that the particles occupy: a point below
   // the span sees the whole transmittance, one above it the full sun.
@@ -25,5 +29,28 @@ struct SunShadowMap {
 // the camera, snapped to world multiples of the texel (cameraPosition_m) so it does not shimmer.
 SunShadowMap computeSunShadowMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
                                  glm::dvec3 cameraPosition_m, int size, double texel_m);
+
+// The light-space axes both maps use (unit, orthogonal to the sun and to each other): the
+// particle shaders read the sun depth map with the shadow map's axes.
+void lightSpaceAxes(glm::dvec3 toSun, glm::dvec3* axisU, glm::dvec3* axisV);
+
+// The sun depth map (shaders/lib/sun_depth.glsl): per light-space texel, where along the sun ray
+// through its centre the optical depth of the particles from the sun down reaches each knot.
+struct SunDepthMap : LightSpaceGrid {
+  std::vector<glm::vec4> texels;  // knots s_0..s_2 (coordinates along toSun, camera-relative metres), whole depth
+};
+
+// Like computeSunShadowMap (the same snapping); the particles' optical depth is their extinction
+// x kMeanChordDensity along the chord of their ellipsoid above its flat base, as the
+// light-occlusion walk takes it.
+SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
+                               glm::dvec3 cameraPosition_m, int size, double texel_m);
+
+// The knots of one column from its chords (entry and exit coordinates along the sun, extinction),
+// in any order; knots at -SUN_DEPTH_EMPTY and depth 0 without chords.
+struct SunChord {
+  double low, high, sigma;
+};
+glm::vec4 sunDepthKnots(std::vector<SunChord>& chords);
 
 }  // namespace cumulus::clouds

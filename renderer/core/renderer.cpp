@@ -103,6 +103,9 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
 // in-scatter also holds multiply scattered light, which still reaches shadowed air
 // (heuristic; single scattering is most of it over the few kilometres under a cloud).
 constexpr double kShaftStrength = 0.8;
+// The sun depth map (shaders/lib/sun_depth.glsl): 512 texels of 32 m, 16 km around the camera.
+constexpr int kSunDepthTexels = 256;
+constexpr double kSunDepthTexel_m = 64.0;
 
 // Depth only clips.
 glm::mat4 Renderer::clipFromView(const View& v) {
@@ -170,11 +173,17 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     h.shadow = clouds::computeSunShadowMap(shafts ? h.particles : std::vector<lut::gpu::CloudParticle>{}, toSun,
                                            request.camera.position_m, shafts ? 256 : 1, 125.0);
     phases.lap("cpu.shadow_map");
+    // The direct sunlight per pixel: the sun depth map over 16 km around the camera, 32 m per
+    // texel (a tenth of an inner particle's radius), on the shadow map's axes. Beyond it the
+    // particles keep their per-particle occlusion.
+    h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, kSunDepthTexels, kSunDepthTexel_m);
+    phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);
   }
   const auto& particles = hostClouds_->particles;
   const auto& grid = hostClouds_->grid;
   const auto& shadow = hostClouds_->shadow;
+  const auto& sunDepth = hostClouds_->sunDepth;
   particleCount_ = particles.size();
   lut::gpu::CloudFrameParams cf{};
   const glm::mat4 m = clipFromView(view);
@@ -198,9 +207,10 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
   cf.diffusion = glm::vec4(float(clouds::kDiffusionAsymmetry), float(clouds::kMeanChordDensity), 0.0f, 0.0f);
+  cf.sunDepth = glm::vec4(float(sunDepth.origin_m.x), float(sunDepth.origin_m.y), float(sunDepth.texel_m), float(sunDepth.size));
   const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
   const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
-  CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow));
+  CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow, &sunDepth));
   phases.lap("cpu.upload");
   return {};
 }

@@ -124,6 +124,7 @@ class Renderer {
     std::vector<lut::gpu::CloudParticle> particles;  // occlusion applied
     clouds::CoverageGrid grid;
     clouds::SunShadowMap shadow;
+    clouds::SunDepthMap sunDepth;
   };
   std::optional<HostClouds> hostClouds_;
   clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;

@@ -4,6 +4,7 @@
 #include "lib/diffusion.glsl"
 #include "lib/hash.glsl"
 #include "lib/silhouette.glsl"
+#include "lib/sun_depth.glsl"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
 
@@ -17,6 +18,7 @@ layout(binding = CLOUD_BINDING_TRANSMITTANCE, rgba32f) uniform readonly image2D 
 layout(binding = CLOUD_BINDING_IRRADIANCE, rgba32f) uniform readonly image2D irradianceLut;
 layout(binding = CLOUD_BINDING_AERIAL_INSCATTER, rgba32f) uniform readonly image3D aerialInscatterLut;
 layout(binding = CLOUD_BINDING_AERIAL_TRANSMITTANCE, rgba32f) uniform readonly image3D aerialTransmittanceLut;
+layout(binding = CLOUD_BINDING_SUN_DEPTH, rgba32f) uniform readonly image2D sunDepthMap;
 IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
 IVec2 irradianceSize() { return imageSize(irradianceLut); }
@@ -52,4 +54,35 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
   Real level = scatLevel(p.centre_m.w * max(r.density, 0.05) * meanRadius, cloudFrame.lut.x);
   r.scattering = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
   return r;
+}
+
+// The share of the direct sunlight that the other particles let reach `point` (camera-relative
+// metres) of particle p, from the sun depth map (lib/sun_depth.glsl): the four texels around it,
+// each read past p's own chord on its ray (p's own shadow is in its LUTs), their transmittances
+// interpolated bilinearly. Outside the map, and over its outer
+// tenth as a cross-fade, the particle's own light-occlusion value `perParticle` is used.
+Real sunDepthTransmittance(CloudParticle p, Vec3 point, Real perParticle) {
+  Vec4 map = cloudFrame.sunDepth;
+  if (map.w < 0.5) return perParticle;
+  Vec3 axisU = cloudFrame.shadowAxisU.xyz, axisV = cloudFrame.shadowAxisV.xyz, toSun = cloudFrame.toSun.xyz;
+  Vec2 texel = (Vec2(dot(point, axisU), dot(point, axisV)) - map.xy) / map.z - 0.5;  // in texel centres
+  Real n = map.w;
+  Real inside = smoothstep(0.0, 0.1 * n, min(min(texel.x, texel.y), min(n - 1.0 - texel.x, n - 1.0 - texel.y)));
+  if (inside <= 0.0) return perParticle;
+  Real s = dot(point, toSun);
+  Vec2 base = floor(texel);
+  Vec2 f = texel - base;
+  Vec3 sunQ = toParticleUnits(p, toSun);
+  Real sum = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
+    Vec2 at = base + corner;
+    Vec2 uv = map.xy + (at + 0.5) * map.z;
+    Vec3 onRay = axisU * uv.x + axisV * uv.y + toSun * s;
+    Real past = sunDepthPastOwn_m(toParticleUnits(p, onRay - p.centre_m.xyz), sunQ, p.extra.y);
+    Real tau = sunDepthTau(imageLoad(sunDepthMap, IVec2(at)), s + past);
+    Vec2 w = mix(Vec2(1.0) - f, f, corner);
+    sum += w.x * w.y * exp(-tau);
+  }
+  return mix(perParticle, sum, inside);
 }

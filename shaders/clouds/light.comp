@@ -66,6 +66,12 @@ void main() {
   AerialSample ap = aerialPerspectiveAt(frame, world);
   o.aerialTransmittance = Vec4(ap.transmittance, 0.0);
   o.aerialInscatter = Vec4(ap.inscatter, 0.0);
-  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), 0.0, 0.0, 0.0);
+  // The sunlight at the particle's sunlit surface, where its centre's sun ray leaves it (its flat
+  // base where the sun is below it): what its outline's pixels take (clouds/shading.glsl).
+  Vec3 sunQ = toParticleUnits(p, cloudFrame.toSun.xyz);
+  Real toSurface_m = 1.0 / length(sunQ);
+  if (sunQ.y < -1e-12) toSurface_m = min(toSurface_m, p.extra.y / sunQ.y);
+  Real surfaceDirect = sunDepthTransmittance(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m, o.sun.a);
+  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surfaceDirect, 0.0, 0.0);
   lights[i] = o;
 }

@@ -11,6 +11,7 @@ struct ParticleLight {
   Vec3 aerialTransmittance;  // of the air between the camera and the particle
   Vec3 aerialInscatter;
   Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
+  Real surfaceDirect;        // the direct sunlight the other particles let reach its sunlit surface (clouds/light.comp)
 };
 
 // Distance from the camera along dir to the ground (seen from above the layer, near the
@@ -113,7 +114,15 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
       if (toCut_m > 0.0) selfPath_m.x = min(selfPath_m.x, toCut_m); else selfPath_m.y = min(selfPath_m.y, -toCut_m);
     }
     Real selfSigma = sigma * cloudFrame.diffusion.y;
-    Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, occlusion,
+    // The direct sunlight per pixel (the sun depth map), at the point where the sun's ray to the
+    // pixel's point leaves the particle: the silver lining of a back-lit cloud and the lit side of
+    // a wide one are thinner than a particle, which the per-particle occlusion cannot show.
+    // Towards the outline it gives way to the light at the particle's sunlit surface: a rim
+    // pixel's point lies at the particle's side, which inside a cloud is deep among its
+    // neighbours, and each particle's outline drew a dark ring over the lit tops around it.
+    Real direct = mix(light.surfaceDirect, sunDepthTransmittance(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x, occlusion),
+                      smoothstep(SIL_DEPTH, 1.0, e));
+    Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, direct,
                                      cloudFrame.diffusion.x);
     // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl,
     // slabExitFactor): a property of the particle's columns, computed once per particle on the
@@ -125,7 +134,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // whole chord's light, and volume-aware blending, which merges by density, spread that over
     // the opaque particle behind it: outlines ten times brighter than the cloud, in stair steps.
     Real single = s.x * outline;
-    Vec3 radiance = light.sun.rgb * ((single * phase + multiple) * occlusion + diffuse);
+    Vec3 radiance = light.sun.rgb * ((single * phase + multiple) * direct + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
     // field of radiance L sends L back (heuristic scale in lut.y).
     radiance += light.ambient * (cloudFrame.lut.y * opacity);

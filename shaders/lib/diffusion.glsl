@@ -42,10 +42,16 @@ CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
 // through the point (the other particles' tauOthersToward and tauOthersAway, the particle's own
 // tauSelfToward and tauSelfAway on either side of the point) less what the particle alone would
 // diffuse in the part `occlusion` of the beam that reaches it, which its own tables already
-// give. Zero for a particle with no other in its column.
+// give. Zero for a particle with no other in its column. The slab's flux away from the sun is
+// taken less the direct beam that reaches the point, occlusion x exp(-tauSelfToward), rather than
+// the slab's own exp(-tauOthersToward - tauSelfToward): the shading gives that beam per pixel
+// (the sun depth map), often more than the column's smoothed depth lets through, and the light
+// must not arrive both ways. With occlusion = exp(-tauOthersToward) the two are the same.
 CUMULUS_FN Vec2 cloudDiffuseFluxes(Real tauOthersToward, Real tauSelfToward, Real tauSelfAway, Real tauOthersAway,
                                    Real occlusion, Real g) {
-  Vec2 withCloud = diffuseFluxes(tauOthersToward + tauSelfToward, tauSelfAway + tauOthersAway, g);
+  Real tauToward = tauOthersToward + tauSelfToward;
+  Vec2 withCloud = diffuseFluxes(tauToward, tauSelfAway + tauOthersAway, g);
+  withCloud.x = max(withCloud.x + exp(-tauToward) - occlusion * exp(-tauSelfToward), 0.0);
   Vec2 alone = diffuseFluxes(tauSelfToward, tauSelfAway, g) * occlusion;
   return max(withCloud - alone, Vec2(0.0));
 }

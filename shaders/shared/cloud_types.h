@@ -31,7 +31,8 @@ struct CloudParticleLight {
   Vec4 ambient;              // rgb: isotropic ambient radiance
   Vec4 aerialTransmittance;  // rgb: of the air between the camera and the particle
   Vec4 aerialInscatter;      // rgb
-  Vec4 scattering;           // x: the multiple-scattering LUT over the disc the camera sees, per unit opacity
+  Vec4 scattering;           // x: the multiple-scattering LUT over the disc the camera sees, per unit opacity; y: the
+                             // direct sunlight reaching the particle's sunlit surface (the sun depth map, or w of sun)
 };
 
 // Per-frame inputs of the cloud particle pass.
@@ -54,4 +55,6 @@ struct CloudFrameParams {
   Vec4 shafts;         // x = texel size (m), y = texels per side, z = 1: on, w = strength
   // Light diffusing between the particles (lib/diffusion.glsl).
   Vec4 diffusion;      // x = asymmetry g it is scaled with, y = mean chord density of a particle
+  // The sun depth map (lib/sun_depth.glsl), on the shadow map's axes.
+  Vec4 sunDepth;       // xy = (u, v) of the map's corner (m, camera-relative), z = texel size (m), w = texels per side (0: off)
 };

@@ -1,0 +1,11 @@
+#pragma once
+// shaders/lib/sun_depth.glsl compiled as C++ with Real = double (the sun depth map's knots,
+// which the CPU builds and the particle shaders read per pixel).
+#include "shared/prelude.h"
+
+namespace cumulus::clouds::sundepth {
+CUMULUS_SHADER_TYPES(double)
+#include "lib/hash.glsl"
+#include "lib/silhouette.glsl"
+#include "lib/sun_depth.glsl"
+}  // namespace cumulus::clouds::sundepth
