@@ -303,9 +303,11 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
   EXPECT_GT(onTop.y, 0.5 * ref::diffuseFluxes(0.0, others, g).y);
   // Where more of the beam reaches the point than the column's depth lets through (the per-pixel
   // sunlight), the diffuse light away from the sun gives that much up: direct and diffuse
-  // together stay the slab's.
+  // together stay the slab's, until the particle's own light alone (its LUTs' part, in the
+  // direct beam) is more than the slab's, which then wins (0.5 and 1 here: the slab lets 0.317
+  // through, the particle alone 0.264 at 0.3).
   const double slab = ref::diffuseFluxes(others + 2.0, 2.0, g).x + std::exp(-others - 2.0);
-  for (double direct : {std::exp(-others), 0.01, 0.1, 0.3}) {
+  for (double direct : {std::exp(-others), 0.01, 0.1, 0.3, 0.5, 1.0}) {
     const glm::dvec2 lit = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, direct, g);
     const double total = lit.x + ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0);
     EXPECT_NEAR(total, std::max(slab, ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0)), 1e-12) << direct;
@@ -914,7 +916,7 @@ TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
       ++hit;
       if (total < sundepth::sunDepthKnotTau(2)) ++thin;
       EXPECT_NEAR(texel.w, total, kFloatTau);
-      // From 1 km above the top to 2 km below it (well below the bottom).
+      // From 1 km above the top to 3 km below it (well below the bottom).
       for (double s = double(texel.x) + 1000.0; s > double(texel.x) - 3000.0; s -= 37.0) {
         const double exact = bruteTau({p}, m, toSun, uv, s), read = sundepth::sunDepthTau(glm::dvec4(texel), s);
         const double top = exact <= sundepth::SUN_DEPTH_TOP_TAU + kFloatTau ? exact : 0.0;  // read as 0
@@ -930,14 +932,15 @@ TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
 // A real cloud field: at its knots every column's depth is the knot's value (the event walk
 // finds the crossings exactly), and its whole depth is the sum of its chords; between knots the
 // linear reading is off where chords start or end, and the sunlight it gives, exp(-tau), stays
-// within kTransmittanceError of the exact one (kMeanTransmittanceError on average). Measured:
-// worst 0.17, mean 0.0002 over 35 600 points (0.57 while the top was where the first chord
-// starts: a grazing tip high above made the gap below it read as shadow).
+// within kTransmittanceError of the exact one (kMeanTransmittanceError on average where it is
+// partly through). Measured: worst 0.17 over 35 500 points, mean 0.0034 over the 1923 of them
+// where tau is 0.05-5 (worst 0.57 while the top was where the first chord starts: a grazing tip
+// high above made the gap below it read as shadow).
 TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
   using namespace sundepthtest;
   constexpr double kKnotTau = 2e-3;  // float coordinates (2 mm x extinctions up to 0.1 per m) and the sums
   constexpr double kTransmittanceError = 0.25;
-  constexpr double kMeanTransmittanceError = 0.01;
+  constexpr double kMeanTransmittanceError = 0.006;
   CloudSettings s = settings(0.6);
   const glm::dvec3 cam(0.0, 2.0, 0.0);
   std::vector<lut::gpu::CloudParticle> ps = buildParticles(s, cam);
@@ -973,14 +976,156 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
       const double exact = bruteTau(near, m, toSun, uv, sv), read = sundepth::sunDepthTau(glm::dvec4(texel), sv);
       const double err = std::abs(std::exp(-read) - std::exp(-exact));
       worst = std::max(worst, err);
-      sum += err;
-      ++n;
+      // The mean over the points where the sunlight is partly through (above a column's top and
+      // deep below it the error is trivially 0).
+      if (exact > sundepth::SUN_DEPTH_TOP_TAU && exact < 5.0) {
+        sum += err;
+        ++n;
+      }
     }
   }
   ASSERT_GT(columns, 100);
-  std::printf("sun depth map: %d columns, worst transmittance error %.4f, mean %.5f over %d points\n", columns, worst, sum / n, n);
+  ASSERT_GT(n, 1000);
+  std::printf("sun depth map: %d columns, worst transmittance error %.4f, mean %.5f over the %d points with tau 0.05-5\n", columns, worst,
+              sum / n, n);
   EXPECT_LT(worst, kTransmittanceError);
   EXPECT_LT(sum / n, kMeanTransmittanceError);
+}
+
+namespace sundepthread {
+// shaders/lib/sun_depth.glsl's per-pixel reading, as the particle shaders run it, on a CPU map.
+CUMULUS_SHADER_TYPES(double)
+const SunDepthMap* readMap = nullptr;
+bool readOutside = false;  // a fetch outside the map (the shader's imageLoad would read 0)
+Vec4 fetchSunDepth(IVec2 t) {
+  if (t.x < 0 || t.y < 0 || t.x >= readMap->size || t.y >= readMap->size) {
+    readOutside = true;
+    return Vec4(0.0);
+  }
+  return Vec4(readMap->texels[size_t(t.y) * size_t(readMap->size) + size_t(t.x)]);
+}
+#define SUN_DEPTH_HAS_MAP
+#include "lib/hash.glsl"
+#include "lib/silhouette.glsl"
+#include "lib/sun_depth.glsl"
+#undef SUN_DEPTH_HAS_MAP
+
+double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point, double perParticle) {
+  readMap = &m;
+  SunDepthFrame f;
+  f.toSun = toSun;
+  f.axisU = m.axisU;
+  f.axisV = m.axisV;
+  f.map = glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size));
+  return sunDepthTransmittance(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
+                               glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
+                               double(p.centre_m.w) * kMeanChordDensity, point, perParticle);
+}
+
+// A point of p's cut solid from unit-sphere coordinates.
+glm::dvec3 pointOf(const lut::gpu::CloudParticle& p, glm::dvec3 unit) {
+  return glm::dvec3(glm::vec3(p.centre_m)) + glm::dvec3(glm::vec3(p.axisX)) * (unit.x * p.axisX.w) +
+         glm::dvec3(glm::vec3(p.axisY)) * (unit.y * p.axisY.w) + glm::dvec3(glm::vec3(p.axisZ)) * (unit.z * p.axisZ.w);
+}
+
+lut::gpu::CloudParticle tiltedParticle(glm::vec3 centre, float sigma, float cut) {
+  lut::gpu::CloudParticle p{};
+  const glm::dvec3 ax = glm::normalize(glm::dvec3(1.0, 0.0, 0.3)), ay(0.0, 1.0, 0.0), az = glm::cross(ax, ay);
+  p.centre_m = glm::vec4(centre, sigma);
+  p.axisX = glm::vec4(glm::vec3(ax), 500.0f);
+  p.axisY = glm::vec4(glm::vec3(ay), 300.0f);
+  p.axisZ = glm::vec4(glm::vec3(az), 350.0f);
+  p.extra = glm::vec4(0.0f, cut, 0.0f, 0.0f);
+  return p;
+}
+}  // namespace sundepthread
+
+// The map holds each particle's own depth too; read per pixel, a particle alone lets all the
+// sunlight through at every point of it (its own shadow is in its LUTs), on either side of the
+// texels' rays, also at its flat base. A reading that subtracted nothing would give e^-20 in
+// its middle.
+TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
+  using namespace sundepthread;
+  const lut::gpu::CloudParticle p = tiltedParticle({300.0f, 1800.0f, -2000.0f}, 0.06f, -0.4f);
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.4, 0.5, -0.7));
+  const SunDepthMap m = computeSunDepthMap({p}, toSun, {0.0, 2.0, 0.0}, 128, 64.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  readOutside = false;
+  int n = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const glm::dvec3 unit(u(rng), u(rng), u(rng));
+    if (glm::dot(unit, unit) > 1.0 || unit.y < -0.4) continue;
+    EXPECT_NEAR(read(m, toSun, p, pointOf(p, unit), 0.0), 1.0, 1e-9) << unit.x << ", " << unit.y << ", " << unit.z;
+    ++n;
+  }
+  EXPECT_GT(n, 1500);
+  EXPECT_FALSE(readOutside);
+}
+
+// A large particle between another and the sun, 200 m of clear air above it, shadows the second
+// one's points by the optical depth of its chord above each of them: at the points where the
+// shading reads the map (where the sun's ray from a point of the particle leaves it), read within
+// kWorst of exp(-exact), and within kMean on average, with the column ending at the particle and
+// with a third particle below it. Measured: worst 0.0007 and 0.0011, mean 0.0003 and 0.0002;
+// 0.052 and 0.031 in both without sunDepthBoundAbove, where the linear reading spans the clear air
+// and reads the particle's top as deep as the knot inside it. Outside the map, and over its outer tenth in
+// part, the particle's own occlusion value is returned.
+TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
+  using namespace sundepthread;
+  constexpr double kWorst = 0.005, kMean = 0.002;
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
+  const lut::gpu::CloudParticle own = tiltedParticle({0.0f, 1600.0f, -1000.0f}, 0.05f, -0.4f);
+  lut::gpu::CloudParticle occluder{};
+  const glm::dvec3 above = glm::dvec3(0.0, 1600.0, -1000.0) + toSun * 1400.0;
+  occluder.centre_m = glm::vec4(glm::vec3(above), 0.004f);
+  occluder.axisX = glm::vec4(1.0f, 0.0f, 0.0f, 900.0f);
+  occluder.axisY = glm::vec4(0.0f, 1.0f, 0.0f, 700.0f);
+  occluder.axisZ = glm::vec4(0.0f, 0.0f, 1.0f, 900.0f);
+  occluder.extra = glm::vec4(0.0f, -1.0f, 0.0f, 0.0f);
+  lut::gpu::CloudParticle below = tiltedParticle(glm::vec3(glm::dvec3(0.0, 1600.0, -1000.0) - toSun * 500.0), 0.03f, -1.0f);
+  for (const bool withBelow : {false, true}) {
+    std::vector<lut::gpu::CloudParticle> ps = {occluder, own};
+    if (withBelow) ps.push_back(below);
+    const SunDepthMap m = computeSunDepthMap(ps, toSun, {0.0, 2.0, 0.0}, 128, 64.0);
+    std::mt19937 rng(12);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    readOutside = false;
+    double worst = 0.0, darkest = 1.0, sum = 0.0;
+    int n = 0;
+    for (int i = 0; i < 3000; ++i) {
+      const glm::dvec3 unit(u(rng), u(rng), u(rng));
+      if (glm::dot(unit, unit) > 1.0 || unit.y < -0.4) continue;
+      // Where the sun's ray from there leaves the particle (the sun is above: through the sphere).
+      const glm::dvec3 sunUnit(glm::dot(toSun, glm::dvec3(glm::vec3(own.axisX))) / own.axisX.w,
+                               glm::dot(toSun, glm::dvec3(glm::vec3(own.axisY))) / own.axisY.w,
+                               glm::dot(toSun, glm::dvec3(glm::vec3(own.axisZ))) / own.axisZ.w);
+      const glm::dvec3 point = pointOf(own, unit) + toSun * ref::distancesToUnitSphere(unit, sunUnit).x;
+      // The occluder's chord above the point (its unit sphere, uncut).
+      const glm::dvec3 c(glm::vec3(occluder.centre_m));
+      const glm::dvec3 scale(1.0 / 900.0, 1.0 / 700.0, 1.0 / 900.0);
+      const glm::dvec3 q = (point - c) * scale, dq = toSun * scale;
+      const double a = glm::dot(dq, dq), b = glm::dot(q, dq), cc = glm::dot(q, q) - 1.0, disc = b * b - a * cc;
+      // Away from the occluder's outline only, where the chord is smooth across a texel.
+      if (disc <= 0.0 || std::sqrt(disc) / a < 300.0) continue;
+      const double chord = std::max((-b + std::sqrt(disc)) / a - std::max((-b - std::sqrt(disc)) / a, 0.0), 0.0);
+      const double exact = std::exp(-0.004 * kMeanChordDensity * chord), got = read(m, toSun, own, point, -1.0);
+      worst = std::max(worst, std::abs(got - exact));
+      sum += std::abs(got - exact);
+      ++n;
+      darkest = std::min(darkest, exact);
+    }
+    ASSERT_GT(n, 300);
+    std::printf("under the occluder%s: worst |read - exact| %.4f, mean %.4f over %d points, darkest exact %.3f\n",
+                withBelow ? ", a particle below" : "", worst, sum / n, n, darkest);
+    EXPECT_LT(worst, kWorst) << withBelow;
+    EXPECT_LT(sum / n, kMean) << withBelow;
+    EXPECT_LT(darkest, 0.3);  // the occluder really shadows
+    EXPECT_FALSE(readOutside);
+    // Off the map: the per-particle value.
+    const glm::dvec3 far = m.origin_m.x * m.axisU + m.origin_m.y * m.axisV - 500.0 * m.axisU;
+    EXPECT_EQ(read(m, toSun, own, far, 0.25), 0.25);
+  }
 }
 
 // The same chords in any order give the same bytes (the map's bands and the particles' order

@@ -87,7 +87,7 @@ SunShadowMap computeSunShadowMap(const std::vector<lut::gpu::CloudParticle>& par
   return m;
 }
 
-glm::vec4 sunDepthKnots(std::vector<SunChord>& chords) {
+glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords) {
   using sundepth::SUN_DEPTH_EMPTY;
   using sundepth::sunDepthKnotTau;
   glm::dvec4 knots(-SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, 0.0);
@@ -117,9 +117,7 @@ glm::vec4 sunDepthKnots(std::vector<SunChord>& chords) {
   knots[3] = tau;
   // Knots the column does not reach: on the line through the last one reached and the bottom (a
   // column under the top's depth keeps reading 0, at most SUN_DEPTH_TOP_TAU too little).
-  if (k == 0) {
-    knots = glm::dvec4(-SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, tau);
-  } else if (k < 3) {
+  if (k > 0 && k < 3) {
     const double slope = (tau - sunDepthKnotTau(k - 1)) / std::max(knots[k - 1] - s, 1e-9);  // per metre
     for (; k < 3; ++k)
       knots[k] = slope > 1e-12 ? knots[k - 1] - (sunDepthKnotTau(k) - sunDepthKnotTau(k - 1)) / slope : -SUN_DEPTH_EMPTY;

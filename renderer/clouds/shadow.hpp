@@ -41,8 +41,8 @@ struct SunDepthMap : LightSpaceGrid {
 };
 
 // Like computeSunShadowMap (the same snapping); the particles' optical depth is their extinction
-// x kMeanChordDensity along the chord of their ellipsoid above its flat base, as the
-// light-occlusion walk takes it.
+// x kMeanChordDensity (as the light-occlusion walk takes it) along the chord of their ellipsoid
+// above its flat base (which the walk leaves whole).
 SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
                                glm::dvec3 cameraPosition_m, int size, double texel_m);
 
@@ -51,6 +51,6 @@ SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& parti
 struct SunChord {
   double low, high, sigma;
 };
-glm::vec4 sunDepthKnots(std::vector<SunChord>& chords);
+glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords);
 
 }  // namespace cumulus::clouds

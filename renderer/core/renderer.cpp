@@ -103,7 +103,9 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
 // in-scatter also holds multiply scattered light, which still reaches shadowed air
 // (heuristic; single scattering is most of it over the few kilometres under a cloud).
 constexpr double kShaftStrength = 0.8;
-// The sun depth map (shaders/lib/sun_depth.glsl): 512 texels of 32 m, 16 km around the camera.
+// The sun depth map (shaders/lib/sun_depth.glsl): 256 texels of 64 m, 16 km around the camera.
+// 512 of 32 m drew the same picture (the outlines take the particle's surface light) at 3-4 x
+// the CPU time and upload.
 constexpr int kSunDepthTexels = 256;
 constexpr double kSunDepthTexel_m = 64.0;
 
@@ -173,9 +175,8 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     h.shadow = clouds::computeSunShadowMap(shafts ? h.particles : std::vector<lut::gpu::CloudParticle>{}, toSun,
                                            request.camera.position_m, shafts ? 256 : 1, 125.0);
     phases.lap("cpu.shadow_map");
-    // The direct sunlight per pixel: the sun depth map over 16 km around the camera, 32 m per
-    // texel (a tenth of an inner particle's radius), on the shadow map's axes. Beyond it the
-    // particles keep their per-particle occlusion.
+    // The direct sunlight per pixel: the sun depth map around the camera, on the shadow map's
+    // axes. Beyond it the particles keep their per-particle occlusion.
     h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, kSunDepthTexels, kSunDepthTexel_m);
     phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);

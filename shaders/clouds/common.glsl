@@ -4,7 +4,6 @@
 #include "lib/diffusion.glsl"
 #include "lib/hash.glsl"
 #include "lib/silhouette.glsl"
-#include "lib/sun_depth.glsl"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
 
@@ -19,6 +18,9 @@ layout(binding = CLOUD_BINDING_IRRADIANCE, rgba32f) uniform readonly image2D irr
 layout(binding = CLOUD_BINDING_AERIAL_INSCATTER, rgba32f) uniform readonly image3D aerialInscatterLut;
 layout(binding = CLOUD_BINDING_AERIAL_TRANSMITTANCE, rgba32f) uniform readonly image3D aerialTransmittanceLut;
 layout(binding = CLOUD_BINDING_SUN_DEPTH, rgba32f) uniform readonly image2D sunDepthMap;
+Vec4 fetchSunDepth(IVec2 texel) { return imageLoad(sunDepthMap, texel); }
+#define SUN_DEPTH_HAS_MAP
+#include "lib/sun_depth.glsl"
 IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
 IVec2 irradianceSize() { return imageSize(irradianceLut); }
@@ -56,33 +58,13 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
   return r;
 }
 
-// The share of the direct sunlight that the other particles let reach `point` (camera-relative
-// metres) of particle p, from the sun depth map (lib/sun_depth.glsl): the four texels around it,
-// each read past p's own chord on its ray (p's own shadow is in its LUTs), their transmittances
-// interpolated bilinearly. Outside the map, and over its outer
-// tenth as a cross-fade, the particle's own light-occlusion value `perParticle` is used.
+// The sun depth map's reading (lib/sun_depth.glsl) for a point of particle p.
 Real sunDepthTransmittance(CloudParticle p, Vec3 point, Real perParticle) {
-  Vec4 map = cloudFrame.sunDepth;
-  if (map.w < 0.5) return perParticle;
-  Vec3 axisU = cloudFrame.shadowAxisU.xyz, axisV = cloudFrame.shadowAxisV.xyz, toSun = cloudFrame.toSun.xyz;
-  Vec2 texel = (Vec2(dot(point, axisU), dot(point, axisV)) - map.xy) / map.z - 0.5;  // in texel centres
-  Real n = map.w;
-  Real inside = smoothstep(0.0, 0.1 * n, min(min(texel.x, texel.y), min(n - 1.0 - texel.x, n - 1.0 - texel.y)));
-  if (inside <= 0.0) return perParticle;
-  Real s = dot(point, toSun);
-  Vec2 base = floor(texel);
-  Vec2 f = texel - base;
-  Vec3 sunQ = toParticleUnits(p, toSun);
-  Real sum = 0.0;
-  for (int k = 0; k < 4; ++k) {
-    Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
-    Vec2 at = base + corner;
-    Vec2 uv = map.xy + (at + 0.5) * map.z;
-    Vec3 onRay = axisU * uv.x + axisV * uv.y + toSun * s;
-    Real past = sunDepthPastOwn_m(toParticleUnits(p, onRay - p.centre_m.xyz), sunQ, p.extra.y);
-    Real tau = sunDepthTau(imageLoad(sunDepthMap, IVec2(at)), s + past);
-    Vec2 w = mix(Vec2(1.0) - f, f, corner);
-    sum += w.x * w.y * exp(-tau);
-  }
-  return mix(perParticle, sum, inside);
+  SunDepthFrame f;
+  f.toSun = cloudFrame.toSun.xyz;
+  f.axisU = cloudFrame.shadowAxisU.xyz;
+  f.axisV = cloudFrame.shadowAxisV.xyz;
+  f.map = cloudFrame.sunDepth;
+  return sunDepthTransmittance(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w),
+                               p.extra.y, p.centre_m.w * cloudFrame.diffusion.y, point, perParticle);
 }

@@ -4,6 +4,12 @@
 // the particle, the light diffusing to it through the rest of its cloud (lib/diffusion.glsl),
 // an ambient skylight term, then the air in front. Needs clouds/common.glsl.
 
+// Where the direct sunlight turns from the particle's sunlit surface's (at the outline) to the
+// pixel's own (inside), in the rim measure e (lib/silhouette.glsl): from the mean eroded rim
+// (e = SIL_DEPTH / 2) to the deepest (SIL_DEPTH). Measured on clouds_above and clouds_backlit.
+const Real OUTLINE_LIGHT_E0 = 0.5 * SIL_DEPTH;
+const Real OUTLINE_LIGHT_E1 = SIL_DEPTH;
+
 // Flat per-particle inputs (the vertex shader evaluates them once per particle).
 struct ParticleLight {
   Vec4 sun;                  // rgb: solar irradiance x transmittance at the particle; a: occlusion
@@ -120,8 +126,9 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // Towards the outline it gives way to the light at the particle's sunlit surface: a rim
     // pixel's point lies at the particle's side, which inside a cloud is deep among its
     // neighbours, and each particle's outline drew a dark ring over the lit tops around it.
-    Real direct = mix(light.surfaceDirect, sunDepthTransmittance(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x, occlusion),
-                      smoothstep(SIL_DEPTH, 1.0, e));
+    Real pixelShare = smoothstep(OUTLINE_LIGHT_E0, OUTLINE_LIGHT_E1, e);
+    Real direct = light.surfaceDirect;
+    if (pixelShare > 0.0) direct = mix(direct, sunDepthTransmittance(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x, occlusion), pixelShare);
     Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, direct,
                                      cloudFrame.diffusion.x);
     // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl,
