@@ -1010,16 +1010,21 @@ Vec4 fetchSunDepth(IVec2 t) {
 #include "lib/sun_depth.glsl"
 #undef SUN_DEPTH_HAS_MAP
 
-double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point, double perParticle) {
+glm::dvec4 readAll(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readMap = &m;
   SunDepthFrame f;
   f.toSun = toSun;
   f.axisU = m.axisU;
   f.axisV = m.axisV;
   f.map = glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size));
-  return sunDepthTransmittance(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
-                               glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
-                               double(p.centre_m.w) * kMeanChordDensity, point, perParticle);
+  return sunDepthRead(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
+                      glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
+                      double(p.centre_m.w) * kMeanChordDensity, point);
+}
+// The direct sunlight as the shading takes it: the map's, or the per-particle value beyond it.
+double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point, double perParticle) {
+  const glm::dvec4 r = readAll(m, toSun, p, point);
+  return glm::mix(perParticle, r.x, r.w);
 }
 
 // A point of p's cut solid from unit-sphere coordinates.
@@ -1042,8 +1047,8 @@ lut::gpu::CloudParticle tiltedParticle(glm::vec3 centre, float sigma, float cut)
 
 // The map holds each particle's own depth too; read per pixel, a particle alone lets all the
 // sunlight through at every point of it (its own shadow is in its LUTs), on either side of the
-// texels' rays, also at its flat base. A reading that subtracted nothing would give e^-20 in
-// its middle.
+// texels' rays, also at its flat base, and the other particles' depth towards the sun and their
+// whole column are 0. A reading that subtracted nothing would give e^-20 in its middle.
 TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
   using namespace sundepthread;
   const lut::gpu::CloudParticle p = tiltedParticle({300.0f, 1800.0f, -2000.0f}, 0.06f, -0.4f);
@@ -1056,7 +1061,11 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
   for (int i = 0; i < 4000; ++i) {
     const glm::dvec3 unit(u(rng), u(rng), u(rng));
     if (glm::dot(unit, unit) > 1.0 || unit.y < -0.4) continue;
-    EXPECT_NEAR(read(m, toSun, p, pointOf(p, unit), 0.0), 1.0, 1e-9) << unit.x << ", " << unit.y << ", " << unit.z;
+    const glm::dvec4 r = readAll(m, toSun, p, pointOf(p, unit));
+    EXPECT_NEAR(r.x, 1.0, 1e-9) << unit.x << ", " << unit.y << ", " << unit.z;
+    EXPECT_NEAR(r.y, 0.0, 1e-9);
+    EXPECT_NEAR(r.z, 0.0, 2e-3);  // float knots: the whole depth to ~1e-4 of a depth of 20
+    EXPECT_EQ(r.w, 1.0);
     ++n;
   }
   EXPECT_GT(n, 1500);
@@ -1074,6 +1083,7 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
 TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
   using namespace sundepthread;
   constexpr double kWorst = 0.005, kMean = 0.002;
+  constexpr double kColumn = 0.01;  // of the occluder's whole depth: the bilinear reading of a smooth chord
   const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
   const lut::gpu::CloudParticle own = tiltedParticle({0.0f, 1600.0f, -1000.0f}, 0.05f, -0.4f);
   lut::gpu::CloudParticle occluder{};
@@ -1110,6 +1120,13 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
       if (disc <= 0.0 || std::sqrt(disc) / a < 300.0) continue;
       const double chord = std::max((-b + std::sqrt(disc)) / a - std::max((-b - std::sqrt(disc)) / a, 0.0), 0.0);
       const double exact = std::exp(-0.004 * kMeanChordDensity * chord), got = read(m, toSun, own, point, -1.0);
+      // The others' whole column through the point: the occluder's full chord (and the one below's).
+      const double wholeOccluder = 0.004 * kMeanChordDensity * 2.0 * std::sqrt(disc) / a;
+      const glm::dvec4 r = readAll(m, toSun, own, point);
+      if (!withBelow) {
+        EXPECT_NEAR(r.z, wholeOccluder, kColumn * wholeOccluder);
+      }
+      EXPECT_NEAR(r.y, -std::log(exact), kColumn * wholeOccluder);
       worst = std::max(worst, std::abs(got - exact));
       sum += std::abs(got - exact);
       ++n;

@@ -41,10 +41,18 @@ void forEachFootprintTexel(const std::vector<lut::gpu::CloudParticle>& particles
     const glm::dvec3 c(glm::vec3(p.centre_m));
     const glm::dvec3 axes[3] = {glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)), glm::dvec3(glm::vec3(p.axisZ))};
     const double radii[3] = {p.axisX.w, p.axisY.w, p.axisZ.w};
-    const double rmax = std::max({radii[0], radii[1], radii[2]});
+    // The ellipsoid's extent along u and v (its support: sqrt of sum (r_i a_i . u)^2), which
+    // bounds its shadow on the grid; for the flattened particles about half the texels of a
+    // square of the largest radius.
+    glm::dvec2 extent(0.0);
+    for (int a = 0; a < 3; ++a) {
+      const glm::dvec2 d(radii[a] * glm::dot(axes[a], g.axisU), radii[a] * glm::dot(axes[a], g.axisV));
+      extent += d * d;
+    }
+    extent = glm::sqrt(extent);
     const glm::dvec2 cuv(glm::dot(c, g.axisU), glm::dot(c, g.axisV));
-    const glm::ivec2 lo = glm::ivec2(glm::floor((cuv - rmax - g.origin_m) / texel_m));
-    const glm::ivec2 hi = glm::ivec2(glm::floor((cuv + rmax - g.origin_m) / texel_m));
+    const glm::ivec2 lo = glm::ivec2(glm::floor((cuv - extent - g.origin_m) / texel_m));
+    const glm::ivec2 hi = glm::ivec2(glm::floor((cuv + extent - g.origin_m) / texel_m));
     if (hi.x < 0 || hi.y < rowBegin || lo.x >= size || lo.y >= rowEnd) continue;
     glm::dvec3 dq;
     for (int a = 0; a < 3; ++a) dq[a] = glm::dot(toSun, axes[a]) / radii[a];
@@ -87,27 +95,30 @@ SunShadowMap computeSunShadowMap(const std::vector<lut::gpu::CloudParticle>& par
   return m;
 }
 
-glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords) {
+namespace {
+struct SunEvent {
+  double s, dSigma;
+};
+
+// sunDepthKnots over chords [first, first + count), with a scratch vector for the events.
+glm::vec4 knotsOf(const SunChord* first, size_t count, std::vector<SunEvent>& events) {
   using sundepth::SUN_DEPTH_EMPTY;
   using sundepth::sunDepthKnotTau;
   glm::dvec4 knots(-SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, 0.0);
-  if (chords.empty()) return glm::vec4(knots);
+  if (count == 0) return glm::vec4(knots);
   // Down from the sun: each chord's extinction starts at its high end and stops at its low end.
-  struct Event {
-    double s, dSigma;
-  };
-  std::vector<Event> events;
-  events.reserve(2 * chords.size());
-  for (const SunChord& c : chords) {
-    events.push_back({c.high, c.sigma});
-    events.push_back({c.low, -c.sigma});
+  events.clear();
+  for (size_t i = 0; i < count; ++i) {
+    events.push_back({first[i].high, first[i].sigma});
+    events.push_back({first[i].low, -first[i].sigma});
   }
   // Ties in s are equal events or cancel out in the sum's value either way; ordering by dSigma
   // as well makes the sums the same bytes whatever order the chords came in.
-  std::sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.s != b.s ? a.s > b.s : a.dSigma > b.dSigma; });
+  std::sort(events.begin(), events.end(),
+            [](const SunEvent& a, const SunEvent& b) { return a.s != b.s ? a.s > b.s : a.dSigma > b.dSigma; });
   double tau = 0.0, sigma = 0.0, s = events[0].s;
   int k = 0;
-  for (const Event& e : events) {
+  for (const SunEvent& e : events) {
     const double next = tau + sigma * (s - e.s);
     for (; k < 3 && next >= sunDepthKnotTau(k); ++k) knots[k] = s - (sunDepthKnotTau(k) - tau) / sigma;
     tau = next;
@@ -123,6 +134,12 @@ glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords) {
       knots[k] = slope > 1e-12 ? knots[k - 1] - (sunDepthKnotTau(k) - sunDepthKnotTau(k - 1)) / slope : -SUN_DEPTH_EMPTY;
   }
   return glm::vec4(knots);
+}
+}  // namespace
+
+glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords) {
+  std::vector<SunEvent> events;
+  return knotsOf(chords.data(), chords.size(), events);
 }
 
 SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
@@ -154,12 +171,9 @@ SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& parti
     std::vector<SunChord> grouped(entries.size());
     std::vector<uint32_t> next(offsets.begin(), offsets.end() - 1);
     for (const Entry& e : entries) grouped[next[e.texel - first]++] = e.chord;
-    std::vector<SunChord> column;
-    for (size_t t = 0; t < texels; ++t) {
-      if (offsets[t] == offsets[t + 1]) continue;
-      column.assign(grouped.begin() + offsets[t], grouped.begin() + offsets[t + 1]);
-      m.texels[first + t] = sunDepthKnots(column);
-    }
+    std::vector<SunEvent> events;
+    for (size_t t = 0; t < texels; ++t)
+      if (offsets[t] != offsets[t + 1]) m.texels[first + t] = knotsOf(grouped.data() + offsets[t], offsets[t + 1] - offsets[t], events);
   });
   return m;
 }

@@ -58,13 +58,13 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
   return r;
 }
 
-// The sun depth map's reading (lib/sun_depth.glsl) for a point of particle p.
-Real sunDepthTransmittance(CloudParticle p, Vec3 point, Real perParticle) {
+// The sun depth map's reading (lib/sun_depth.glsl, sunDepthRead) for a point of particle p.
+Vec4 sunDepthRead(CloudParticle p, Vec3 point) {
   SunDepthFrame f;
   f.toSun = cloudFrame.toSun.xyz;
   f.axisU = cloudFrame.shadowAxisU.xyz;
   f.axisV = cloudFrame.shadowAxisV.xyz;
   f.map = cloudFrame.sunDepth;
-  return sunDepthTransmittance(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w),
-                               p.extra.y, p.centre_m.w * cloudFrame.diffusion.y, point, perParticle);
+  return sunDepthRead(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w), p.extra.y,
+                      p.centre_m.w * cloudFrame.diffusion.y, point);
 }

@@ -71,7 +71,8 @@ void main() {
   Vec3 sunQ = toParticleUnits(p, cloudFrame.toSun.xyz);
   Real toSurface_m = 1.0 / length(sunQ);
   if (sunQ.y < -1e-12) toSurface_m = min(toSurface_m, p.extra.y / sunQ.y);
-  Real surfaceDirect = sunDepthTransmittance(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m, o.sun.a);
+  Vec4 atSurface = sunDepthRead(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m);
+  Real surfaceDirect = mix(o.sun.a, atSurface.x, atSurface.w);
   o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surfaceDirect, 0.0, 0.0);
   lights[i] = o;
 }

@@ -110,8 +110,9 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
     // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
     // own optical depth towards and away from the sun from there (its mean chord density), the
-    // other particles' from the light-occlusion walk (extra.z, extra.w). The particle's own path
-    // ends at its flat base where that comes first.
+    // other particles' from the sun depth map (below) or, beyond it and at the outline, the
+    // light-occlusion walk (extra.z, extra.w). The particle's own path ends at its flat base where
+    // that comes first.
     Real tPoint = t0 + min(0.5 * (t1 - t0), 1.0 / max(sigma * density, 1e-6));
     Vec3 point = q + dq * tPoint;
     Vec2 selfPath_m = distancesToUnitSphere(point, sunQ);
@@ -128,8 +129,19 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // neighbours, and each particle's outline drew a dark ring over the lit tops around it.
     Real pixelShare = smoothstep(OUTLINE_LIGHT_E0, OUTLINE_LIGHT_E1, e);
     Real direct = light.surfaceDirect;
-    if (pixelShare > 0.0) direct = mix(direct, sunDepthTransmittance(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x, occlusion), pixelShare);
-    Vec2 fluxes = cloudDiffuseFluxes(p.extra.z, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, p.extra.w, direct,
+    // The light diffusing through the cloud's column along the sun (below) takes the other
+    // particles' depths from the map too where it holds the pixel: the column through the
+    // pixel's point is the cloud's, the walk's is the particle's centre's, smoothed over its
+    // neighbours, and wide bases seen from below showed each particle's own grey.
+    Real othersToward = p.extra.z, othersAway = p.extra.w;
+    if (pixelShare > 0.0) {
+      Vec4 map = sunDepthRead(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x);
+      direct = mix(direct, mix(occlusion, map.x, map.w), pixelShare);
+      Real mapShare = map.w * pixelShare;
+      othersToward = mix(othersToward, min(map.y, map.z), mapShare);
+      othersAway = mix(othersAway, max(map.z - map.y, 0.0), mapShare);
+    }
+    Vec2 fluxes = cloudDiffuseFluxes(othersToward, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, othersAway, direct,
                                      cloudFrame.diffusion.x);
     // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl,
     // slabExitFactor): a property of the particle's columns, computed once per particle on the

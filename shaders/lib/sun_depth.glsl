@@ -67,47 +67,64 @@ struct SunDepthFrame {
   Vec4 map;
 };
 
-// The share of the direct sunlight that the other particles let reach `point` (camera-relative
-// metres) of a particle (centre, unit axes, their radii, flat-base cut in unit-sphere y): the
-// four texels around it, each read past the particle's own chord on its ray and no deeper than
-// sunDepthBoundAbove allows (`ownSigma`: its extinction x the mean chord density, as the map
-// takes it), their transmittances interpolated bilinearly. Outside the map, and over its outer
-// tenth as a cross-fade, `perParticle` (the particle's light-occlusion value) is used. A texel's
-// depth holds the particle's own too, whose shadow is already in its LUTs: reading past its chord
-// rather than subtracting the chord's depth keeps the knots' interpolation error on a depth of
-// 20 out (subtracted, it drew a line of shadow wherever another particle's surface crossed).
-// Needs lib/silhouette.glsl (cutSphereChord).
-CUMULUS_FN Real sunDepthTransmittance(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut,
-                                      Real ownSigma, Vec3 point, Real perParticle) {
+// What the other particles do to the sunlight at `point` (camera-relative metres) of a particle
+// (centre, unit axes, their radii, flat-base cut in unit-sphere y, `ownSigma` its extinction x
+// the mean chord density, as the map takes it), from the four texels around it:
+//   x: the share of the direct sunlight they let through: each texel read past the particle's own
+//      chord on its ray and no deeper than sunDepthBoundAbove allows, the transmittances
+//      interpolated bilinearly;
+//   y: their optical depth towards the sun from there (the same readings, interpolated in depth);
+//   z: their whole column along the sun through there: each texel's whole depth less the
+//      particle's own chord on its ray, both exact (the light diffusing through the cloud's
+//      column, lib/diffusion.glsl, from the cloud rather than from the particle's neighbours);
+//   w: how far the map holds the point: 1 inside, 0 beyond it, a cross-fade over its outer tenth
+//      (where the caller mixes in the particle's own light-occlusion values).
+// A texel's depth holds the particle's own too, whose shadow is already in its LUTs: reading
+// past its chord rather than subtracting the chord's depth keeps the knots' interpolation error
+// on a depth of 20 out (subtracted, it drew a line of shadow wherever another particle's surface
+// crossed). Needs lib/silhouette.glsl (cutSphereChord).
+CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut, Real ownSigma,
+                             Vec3 point) {
   Vec4 map = f.map;
-  if (map.w < 0.5) return perParticle;
+  Vec4 r = Vec4(1.0, 0.0, 0.0, 0.0);
+  if (map.w < 0.5) return r;
   Vec2 texel = (Vec2(dot(point, f.axisU), dot(point, f.axisV)) - Vec2(map.x, map.y)) / map.z - 0.5;  // in texel centres
   Real n = map.w;
   Real inside = smoothstep(0.0, 0.1 * n, min(min(texel.x, texel.y), min(n - 1.0 - texel.x, n - 1.0 - texel.y)));
-  if (inside <= 0.0) return perParticle;
+  if (inside <= 0.0) return r;
   Real s = dot(point, f.toSun);
   Vec2 base = floor(texel);
   Vec2 frac = texel - base;
-  Vec3 sunQ = Vec3(dot(f.toSun, axisX) / radii.x, dot(f.toSun, axisY) / radii.y, dot(f.toSun, axisZ) / radii.z);
-  Real sum = 0.0;
+  // In the particle's unit-sphere frame: the sun, the first texel's ray at coordinate s, and the
+  // steps to the next texel along u and v.
+  Vec3 inverseRadii = Vec3(1.0) / radii;
+  Vec3 sunQ = Vec3(dot(f.toSun, axisX), dot(f.toSun, axisY), dot(f.toSun, axisZ)) * inverseRadii;
+  Vec2 uv0 = Vec2(map.x, map.y) + (base + 0.5) * map.z;
+  Vec3 rel0 = f.axisU * uv0.x + f.axisV * uv0.y + f.toSun * s - centre;
+  Vec3 q0 = Vec3(dot(rel0, axisX), dot(rel0, axisY), dot(rel0, axisZ)) * inverseRadii;
+  Vec3 stepU = Vec3(dot(f.axisU, axisX), dot(f.axisU, axisY), dot(f.axisU, axisZ)) * inverseRadii * map.z;
+  Vec3 stepV = Vec3(dot(f.axisV, axisX), dot(f.axisV, axisY), dot(f.axisV, axisZ)) * inverseRadii * map.z;
+  r = Vec4(0.0, 0.0, 0.0, inside);
   for (int k = 0; k < 4; ++k) {
     Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
     Vec2 at = base + corner;
-    Vec2 uv = Vec2(map.x, map.y) + (at + 0.5) * map.z;
-    Vec3 rel = f.axisU * uv.x + f.axisV * uv.y + f.toSun * s - centre;
-    Vec3 q = Vec3(dot(rel, axisX) / radii.x, dot(rel, axisY) / radii.y, dot(rel, axisZ) / radii.z);
-    CutSphereChord own = cutSphereChord(q, sunQ, cut);
+    CutSphereChord own = cutSphereChord(q0 + stepU * corner.x + stepV * corner.y, sunQ, cut);
     Vec4 texelDepth = fetchSunDepth(IVec2(at));
     Real tau;
+    Real ownChord_m = 0.0;
     if (own.rho2 < 1.0 && !own.levelBelow && own.t1 > own.t0) {
       Real past = s + max(own.t1, 0.0);
       tau = min(sunDepthTau(texelDepth, past), sunDepthBoundAbove(texelDepth, past, s + own.t0, s + own.t1, ownSigma));
+      ownChord_m = own.t1 - own.t0;
     } else {
       tau = sunDepthTau(texelDepth, s);
     }
     Vec2 w = mix(Vec2(1.0) - frac, frac, corner);
-    sum += w.x * w.y * exp(-tau);
+    Real weight = w.x * w.y;
+    r.x += weight * exp(-tau);
+    r.y += weight * tau;
+    r.z += weight * max(texelDepth.w - ownSigma * ownChord_m, 0.0);
   }
-  return mix(perParticle, sum, inside);
+  return r;
 }
 #endif
