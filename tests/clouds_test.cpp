@@ -1064,7 +1064,7 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
     const glm::dvec4 r = readAll(m, toSun, p, pointOf(p, unit));
     EXPECT_NEAR(r.x, 1.0, 1e-9) << unit.x << ", " << unit.y << ", " << unit.z;
     EXPECT_NEAR(r.y, 0.0, 1e-9);
-    EXPECT_NEAR(r.z, 0.0, 2e-3);  // float knots: the whole depth to ~1e-4 of a depth of 20
+    EXPECT_NEAR(r.z, 0.0, 1e-4);  // the whole depth stored in float: ~1e-6 of a depth of 20
     EXPECT_EQ(r.w, 1.0);
     ++n;
   }
@@ -1083,7 +1083,9 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
 TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
   using namespace sundepthread;
   constexpr double kWorst = 0.005, kMean = 0.002;
-  constexpr double kColumn = 0.01;  // of the occluder's whole depth: the bilinear reading of a smooth chord
+  // Of the whole column: four texels' readings of a chord that is concave across them, h^2/8 |chord''|
+  // with h = 64 m: 0.6 % through the middle of a particle of radius 300 m, ~2 % at 0.7 of it.
+  constexpr double kColumn = 0.03;
   const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
   const lut::gpu::CloudParticle own = tiltedParticle({0.0f, 1600.0f, -1000.0f}, 0.05f, -0.4f);
   lut::gpu::CloudParticle occluder{};
@@ -1102,7 +1104,7 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     readOutside = false;
     double worst = 0.0, darkest = 1.0, sum = 0.0;
-    int n = 0;
+    int n = 0, columnsChecked = 0;
     for (int i = 0; i < 3000; ++i) {
       const glm::dvec3 unit(u(rng), u(rng), u(rng));
       if (glm::dot(unit, unit) > 1.0 || unit.y < -0.4) continue;
@@ -1123,8 +1125,28 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
       // The others' whole column through the point: the occluder's full chord (and the one below's).
       const double wholeOccluder = 0.004 * kMeanChordDensity * 2.0 * std::sqrt(disc) / a;
       const glm::dvec4 r = readAll(m, toSun, own, point);
-      if (!withBelow) {
-        EXPECT_NEAR(r.z, wholeOccluder, kColumn * wholeOccluder);
+      // The particle below lies wholly below the point along the sun: in the whole column, not
+      // in the depth towards the sun.
+      double wholeBelow = 0.0;
+      bool nearBelowsOutline = false;
+      if (withBelow) {
+        const glm::dvec3 bq = sundepthtest::toParticleUnits(below, point - glm::dvec3(glm::vec3(below.centre_m)));
+        const glm::dvec3 bd = sundepthtest::toParticleUnits(below, toSun);
+        const double ba = glm::dot(bd, bd), bb = glm::dot(bq, bd), bdisc = bb * bb - ba * (glm::dot(bq, bq) - 1.0);
+        // Its chord falls to 0 like a square root at its outline, which four texels' readings
+        // cannot follow: only rays well inside it or well clear of it (closest approach under
+        // 0.7 or over 1.3 of its radius) are checked.
+        const glm::dvec3 closest = bq - bd * (bb / ba);
+        nearBelowsOutline = std::abs(glm::length(closest) - 1.0) < 0.3;
+        if (bdisc > 0.0) {
+          ASSERT_LT((-bb + std::sqrt(bdisc)) / ba, 0.0) << "the particle below reaches above the point";
+          wholeBelow = 0.03 * kMeanChordDensity * 2.0 * std::sqrt(bdisc) / ba;
+        }
+      }
+      if (!nearBelowsOutline) {
+        EXPECT_NEAR(r.z, wholeOccluder + wholeBelow, kColumn * (wholeOccluder + wholeBelow));
+        EXPECT_NEAR(r.z - r.y, wholeBelow, kColumn * (wholeOccluder + wholeBelow));
+        ++columnsChecked;
       }
       EXPECT_NEAR(r.y, -std::log(exact), kColumn * wholeOccluder);
       worst = std::max(worst, std::abs(got - exact));
@@ -1133,6 +1155,7 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
       darkest = std::min(darkest, exact);
     }
     ASSERT_GT(n, 300);
+    EXPECT_GT(columnsChecked, 200);
     std::printf("under the occluder%s: worst |read - exact| %.4f, mean %.4f over %d points, darkest exact %.3f\n",
                 withBelow ? ", a particle below" : "", worst, sum / n, n, darkest);
     EXPECT_LT(worst, kWorst) << withBelow;

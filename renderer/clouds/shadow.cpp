@@ -49,7 +49,7 @@ void forEachFootprintTexel(const std::vector<lut::gpu::CloudParticle>& particles
       const glm::dvec2 d(radii[a] * glm::dot(axes[a], g.axisU), radii[a] * glm::dot(axes[a], g.axisV));
       extent += d * d;
     }
-    extent = glm::sqrt(extent);
+    extent = glm::sqrt(extent) * (1.0 + 1e-6) + 1e-3;  // the axes are float: orthonormal to ~1e-7
     const glm::dvec2 cuv(glm::dot(c, g.axisU), glm::dot(c, g.axisV));
     const glm::ivec2 lo = glm::ivec2(glm::floor((cuv - extent - g.origin_m) / texel_m));
     const glm::ivec2 hi = glm::ivec2(glm::floor((cuv + extent - g.origin_m) / texel_m));

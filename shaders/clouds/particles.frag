@@ -10,11 +10,11 @@ layout(location = 2) flat in vec4 inSunLight;
 layout(location = 3) flat in vec3 inAmbient;
 layout(location = 4) flat in vec3 inAerialTransmittance;
 layout(location = 5) flat in vec3 inAerialInscatter;
-layout(location = 6) flat in vec2 inScattering;
+layout(location = 6) flat in vec4 inScattering;
 layout(location = 0) out vec4 outColor;
 
 void main() {
-  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y);
+  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inScattering.zw);
   Vec3 dir = normalize(inViewPos);
   ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;

@@ -12,7 +12,7 @@ layout(location = 2) flat in vec4 inSunLight;
 layout(location = 3) flat in vec3 inAmbient;
 layout(location = 4) flat in vec3 inAerialTransmittance;
 layout(location = 5) flat in vec3 inAerialInscatter;
-layout(location = 6) flat in vec2 inScattering;
+layout(location = 6) flat in vec4 inScattering;
 layout(input_attachment_index = 0, binding = CLOUD_BINDING_LAYER_EXTENT) uniform subpassInput inLayerExtent;
 layout(input_attachment_index = 1, binding = CLOUD_BINDING_LAYER_RADIANCE) uniform subpassInput inLayerRadiance;
 layout(input_attachment_index = 2, binding = CLOUD_BINDING_BEHIND) uniform subpassInput inBehind;
@@ -21,7 +21,7 @@ layout(location = 1) out vec4 outLayerRadiance;  // rgb
 layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittance
 
 void main() {
-  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y);
+  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inScattering.zw);
   Vec3 dir = normalize(inViewPos);
   ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;

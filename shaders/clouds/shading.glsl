@@ -18,6 +18,7 @@ struct ParticleLight {
   Vec3 aerialInscatter;
   Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
   Real surfaceDirect;        // the direct sunlight the other particles let reach its sunlit surface (clouds/light.comp)
+  Vec2 surfaceDepths;        // the other particles' optical depth towards and away from the sun there
 };
 
 // Distance from the camera along dir to the ground (seen from above the layer, near the
@@ -133,13 +134,13 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // particles' depths from the map too where it holds the pixel: the column through the
     // pixel's point is the cloud's, the walk's is the particle's centre's, smoothed over its
     // neighbours, and wide bases seen from below showed each particle's own grey.
-    Real othersToward = p.extra.z, othersAway = p.extra.w;
+    // Towards the outline both go to the sunlit surface's, like the direct light.
+    Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
     if (pixelShare > 0.0) {
       Vec4 map = sunDepthRead(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x);
       direct = mix(direct, mix(occlusion, map.x, map.w), pixelShare);
-      Real mapShare = map.w * pixelShare;
-      othersToward = mix(othersToward, min(map.y, map.z), mapShare);
-      othersAway = mix(othersAway, max(map.z - map.y, 0.0), mapShare);
+      othersToward = mix(othersToward, mix(p.extra.z, min(map.y, map.z), map.w), pixelShare);
+      othersAway = mix(othersAway, mix(p.extra.w, max(map.z - map.y, 0.0), map.w), pixelShare);
     }
     Vec2 fluxes = cloudDiffuseFluxes(othersToward, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, othersAway, direct,
                                      cloudFrame.diffusion.x);

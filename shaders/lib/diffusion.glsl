@@ -45,7 +45,7 @@ CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
 // give. Zero for a particle with no other in its column. The slab's flux away from the sun is
 // taken less the direct beam that reaches the point, occlusion x exp(-tauSelfToward), rather than
 // the slab's own exp(-tauOthersToward - tauSelfToward): the shading gives that beam per pixel
-// (the sun depth map), often more than the column's smoothed depth lets through, and the light
+// (the sun depth map), often more than the slab's own depth towards the sun lets through, and the light
 // must not arrive both ways. With occlusion = exp(-tauOthersToward) the two are the same.
 CUMULUS_FN Vec2 cloudDiffuseFluxes(Real tauOthersToward, Real tauSelfToward, Real tauSelfAway, Real tauOthersAway,
                                    Real occlusion, Real g) {

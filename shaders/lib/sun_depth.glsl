@@ -73,7 +73,11 @@ struct SunDepthFrame {
 //   x: the share of the direct sunlight they let through: each texel read past the particle's own
 //      chord on its ray and no deeper than sunDepthBoundAbove allows, the transmittances
 //      interpolated bilinearly;
-//   y: their optical depth towards the sun from there (the same readings, interpolated in depth);
+//   y: their optical depth towards the sun from there (the same readings, interpolated in depth;
+//      past tau 3 only the knots' extension, capped by the bound: rough, but the light diffusing
+//      through the column, which takes it, changes slowly there). `point` is where the sun's ray
+//      from the pixel's point leaves the particle, so other particles overlapping the particle
+//      between the two count in z, not in y;
 //   z: their whole column along the sun through there: each texel's whole depth less the
 //      particle's own chord on its ray, both exact (the light diffusing through the cloud's
 //      column, lib/diffusion.glsl, from the cloud rather than from the particle's neighbours);
