@@ -1027,6 +1027,18 @@ double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticl
   return glm::mix(perParticle, r.x, r.w);
 }
 
+// The particle's grid of readings (clouds/common.glsl's writeSunGrid and sunGridRead, on the CPU).
+glm::dvec4 gridRead(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
+  const glm::dvec3 c(glm::vec3(p.centre_m)), ax(glm::vec3(p.axisX)), ay(glm::vec3(p.axisY)), az(glm::vec3(p.axisZ));
+  const glm::dvec3 radii(p.axisX.w, p.axisY.w, p.axisZ.w);
+  auto node = [&](int i, int j) {
+    return readAll(m, toSun, p, sunGridNode(toSun, m.axisU, m.axisV, c, ax, ay, az, radii, double(p.extra.y), i, j));
+  };
+  const glm::dvec2 g = sunGridCoordinates(point, c, m.axisU, m.axisV, sunGridExtent(m.axisU, m.axisV, ax, ay, az, radii));
+  const glm::ivec2 cell = sunGridCell(g);
+  return sunGridInterpolate(node(cell.x, cell.y), node(cell.x + 1, cell.y), node(cell.x, cell.y + 1), node(cell.x + 1, cell.y + 1), g);
+}
+
 // A point of p's cut solid from unit-sphere coordinates.
 glm::dvec3 pointOf(const lut::gpu::CloudParticle& p, glm::dvec3 unit) {
   return glm::dvec3(glm::vec3(p.centre_m)) + glm::dvec3(glm::vec3(p.axisX)) * (unit.x * p.axisX.w) +
@@ -1072,6 +1084,38 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
   EXPECT_FALSE(readOutside);
 }
 
+// The particle's grid of readings: every node sits where the sun's ray through it leaves the
+// particle (on its sphere or its flat base, with nothing of it further towards the sun), or
+// nearest its centre when the ray misses it, and a point's grid coordinates at a node are the
+// node's indices, so the shading's interpolation meets each node's reading there.
+TEST(SunDepthMap, AParticlesGridNodesLieWhereTheSunLeavesIt) {
+  using namespace sundepthread;
+  const lut::gpu::CloudParticle p = tiltedParticle({300.0f, 1800.0f, -2000.0f}, 0.06f, -0.4f);
+  const glm::dvec3 c(glm::vec3(p.centre_m)), ax(glm::vec3(p.axisX)), ay(glm::vec3(p.axisY)), az(glm::vec3(p.axisZ));
+  const glm::dvec3 radii(p.axisX.w, p.axisY.w, p.axisZ.w);
+  for (const glm::dvec3 toSun : {glm::normalize(glm::dvec3(0.4, 0.5, -0.7)), glm::dvec3(0.0, 1.0, 0.0), glm::normalize(glm::dvec3(-0.9, 0.1, 0.2))}) {
+    glm::dvec3 u, v;
+    lightSpaceAxes(toSun, &u, &v);
+    const glm::dvec2 extent = sunGridExtent(u, v, ax, ay, az, radii);
+    int hits = 0;
+    for (int j = 0; j < CLOUD_SUN_GRID; ++j)
+      for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
+        const glm::dvec3 node = sunGridNode(toSun, u, v, c, ax, ay, az, radii, double(p.extra.y), i, j);
+        const glm::dvec2 g = sunGridCoordinates(node, c, u, v, extent);
+        EXPECT_NEAR(g.x, double(i), 1e-9);
+        EXPECT_NEAR(g.y, double(j), 1e-9);
+        const glm::dvec3 q = sundepthtest::toParticleUnits(p, node - c), dq = sundepthtest::toParticleUnits(p, toSun);
+        const CutSphereChord above = cutSphereChord(q + dq * 1e-3, dq, double(p.extra.y));
+        const bool inside = glm::dot(q, q) <= 1.0 + 1e-9 && q.y >= double(p.extra.y) - 1e-9;
+        if (!inside) continue;  // a ray that misses the particle
+        ++hits;
+        EXPECT_TRUE(std::abs(glm::length(q) - 1.0) < 1e-9 || std::abs(q.y - double(p.extra.y)) < 1e-9) << i << ", " << j;
+        EXPECT_FALSE(above.rho2 < 1.0 && above.t1 > std::max(above.t0, 0.0)) << "more of the particle towards the sun at " << i << ", " << j;
+      }
+    EXPECT_GE(hits, 4);  // the middle nodes at least
+  }
+}
+
 // A large particle between another and the sun, 200 m of clear air above it, shadows the second
 // one's points by the optical depth of its chord above each of them: at the points where the
 // shading reads the map (where the sun's ray from a point of the particle leaves it), read within
@@ -1083,6 +1127,9 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
 TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
   using namespace sundepthread;
   constexpr double kWorst = 0.005, kMean = 0.002;
+  // The particle's grid of readings, which the shading interpolates, against the exact value:
+  // its nodes are ~330 m apart here, across an occluder whose chord changes over ~900 m (0.013).
+  constexpr double kGridWorst = 0.025;
   // Of the whole column: four texels' readings of a chord that is concave across them, h^2/8 |chord''|
   // with h = 64 m: 0.6 % through the middle of a particle of radius 300 m, ~2 % at 0.7 of it.
   constexpr double kColumn = 0.03;
@@ -1105,6 +1152,7 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
     readOutside = false;
     double worst = 0.0, darkest = 1.0, sum = 0.0;
     int n = 0, columnsChecked = 0;
+    double gridWorst = 0.0;
     for (int i = 0; i < 3000; ++i) {
       const glm::dvec3 unit(u(rng), u(rng), u(rng));
       if (glm::dot(unit, unit) > 1.0 || unit.y < -0.4) continue;
@@ -1152,12 +1200,16 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
       worst = std::max(worst, std::abs(got - exact));
       sum += std::abs(got - exact);
       ++n;
+      // What the shading takes: the particle's grid of readings (nodes ~1/3 of its width apart).
+      const double fromGrid = glm::mix(-1.0, gridRead(m, toSun, own, point).x, gridRead(m, toSun, own, point).w);
+      gridWorst = std::max(gridWorst, std::abs(fromGrid - exact));
       darkest = std::min(darkest, exact);
     }
     ASSERT_GT(n, 300);
     EXPECT_GT(columnsChecked, 200);
-    std::printf("under the occluder%s: worst |read - exact| %.4f, mean %.4f over %d points, darkest exact %.3f\n",
-                withBelow ? ", a particle below" : "", worst, sum / n, n, darkest);
+    std::printf("under the occluder%s: worst |read - exact| %.4f, mean %.4f over %d points, darkest exact %.3f; from the grid worst %.4f\n",
+                withBelow ? ", a particle below" : "", worst, sum / n, n, darkest, gridWorst);
+    EXPECT_LT(gridWorst, kGridWorst);
     EXPECT_LT(worst, kWorst) << withBelow;
     EXPECT_LT(sum / n, kMean) << withBelow;
     EXPECT_LT(darkest, 0.3);  // the occluder really shadows

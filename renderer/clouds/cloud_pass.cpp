@@ -19,7 +19,8 @@ constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
       {CLOUD_BINDING_SKY_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER}, {CLOUD_BINDING_TRANSMITTANCE, kStorageImage}, \
       {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
       {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, \
-      {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {CLOUD_BINDING_SUN_DEPTH, kStorageImage}
+      {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {CLOUD_BINDING_SUN_DEPTH, kStorageImage},     \
+      {CLOUD_BINDING_SUN_GRID, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
 constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
 constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
@@ -154,6 +155,9 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     lightBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(lightBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(lut::gpu::CloudParticleLight),
                                                     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
+    sunGridBuffer_ = vk::Buffer();
+    CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4),
+                                                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
     visibleBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
@@ -299,7 +303,8 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::storageImage(CLOUD_BINDING_AERIAL_TRANSMITTANCE, atm.aerialTransmittance()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_),
                           Bind::buffer_(CLOUD_BINDING_VISIBLE, visibleBuffer_),
-                          Bind::storageImage(CLOUD_BINDING_SUN_DEPTH, sunDepth_)};
+                          Bind::storageImage(CLOUD_BINDING_SUN_DEPTH, sunDepth_),
+                          Bind::buffer_(CLOUD_BINDING_SUN_GRID, sunGridBuffer_)};
   CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
   std::vector<Bind> cullBinds = pb;
   cullBinds.push_back(Bind::buffer_(CLOUD_BINDING_DRAW, drawBuffer_));
@@ -359,7 +364,8 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
     if (!compute) vk::dispatch(c, cull_, cullSet, &count_, sizeof count_, {1, 1, 1}, {1, 1, 1});
   });
   vk::barrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-              VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_2_DRAW_INDIRECT_BIT,
+              VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT |
+                  VK_PIPELINE_STAGE_2_DRAW_INDIRECT_BIT,
               VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_INDIRECT_COMMAND_READ_BIT);
   if (compute) {
     const vk::Extent3 low = cloudTarget_.extent();

@@ -2,6 +2,7 @@
 // shaders/lib/sun_depth.glsl compiled as C++ with Real = double (the sun depth map's knots,
 // which the CPU builds and the particle shaders read per pixel).
 #include "shared/prelude.h"
+#include "shared/cloud_bindings.h"
 
 namespace cumulus::clouds::sundepth {
 CUMULUS_SHADER_TYPES(double)

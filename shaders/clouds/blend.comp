@@ -17,6 +17,7 @@ layout(binding = CLOUD_BINDING_TILE_CLOUDS, rgba16f) uniform writeonly image2D c
 layout(binding = CLOUD_BINDING_TILE_DEPTH, r32f) uniform writeonly image2D cloudDepth;
 shared CloudParticle stagedParticles[GROUP];
 shared CloudParticleLight stagedLights[GROUP];
+shared uint stagedIndices[GROUP];
 
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -36,12 +37,13 @@ void main() {
       uint i = tileParticles[k];
       stagedParticles[gl_LocalInvocationIndex] = particles[i];
       stagedLights[gl_LocalInvocationIndex] = lights[i];
+      stagedIndices[gl_LocalInvocationIndex] = i;
     }
     barrier();
     uint n = min(uint(GROUP), end - base);
     for (uint j = 0; j < n; ++j) {
       CloudParticleLight l = stagedLights[j];
-      ParticleLight light = ParticleLight(l.sun, l.ambient.rgb, l.aerialTransmittance.rgb, l.aerialInscatter.rgb, l.scattering.x, l.scattering.y, l.scattering.zw);
+      ParticleLight light = ParticleLight(l.sun, l.ambient.rgb, l.aerialTransmittance.rgb, l.aerialInscatter.rgb, l.scattering.x, l.scattering.y, l.scattering.zw, stagedIndices[j]);
       ParticleFragment f = shadeParticle(stagedParticles[j], dir, ground, light);
       if (f.hit) s = vbAdd(s, vbLayer(f.front_m, f.back_m, f.tau, f.color));
     }

@@ -21,6 +21,7 @@ layout(binding = CLOUD_BINDING_SUN_DEPTH, rgba32f) uniform readonly image2D sunD
 Vec4 fetchSunDepth(IVec2 texel) { return imageLoad(sunDepthMap, texel); }
 #define SUN_DEPTH_HAS_MAP
 #include "lib/sun_depth.glsl"
+layout(std430, binding = CLOUD_BINDING_SUN_GRID) buffer SunGrid { Vec4 sunGrid[]; };
 IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
 IVec2 irradianceSize() { return imageSize(irradianceLut); }
@@ -67,4 +68,27 @@ Vec4 sunDepthRead(CloudParticle p, Vec3 point) {
   f.map = cloudFrame.sunDepth;
   return sunDepthRead(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w), p.extra.y,
                       p.centre_m.w * cloudFrame.diffusion.y, point);
+}
+
+// Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
+// frame by clouds/light.comp.
+void writeSunGrid(uint index, CloudParticle p) {
+  Vec3 radii = Vec3(p.axisX.w, p.axisY.w, p.axisZ.w);
+  for (int j = 0; j < CLOUD_SUN_GRID; ++j)
+    for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
+      Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
+                              p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
+      sunGrid[index * uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + uint(j * CLOUD_SUN_GRID + i)] = sunDepthRead(p, node);
+    }
+}
+
+// The grid's reading (sunDepthRead's four values) at a camera-relative point of particle p:
+// the four nodes around it, interpolated bilinearly.
+Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
+  Vec2 extent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
+                              Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
+  Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
+  IVec2 cell = sunGridCell(g);
+  uint at = index * uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + uint(cell.y * CLOUD_SUN_GRID + cell.x);
+  return sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + uint(CLOUD_SUN_GRID)], sunGrid[at + uint(CLOUD_SUN_GRID) + 1u], g);
 }

@@ -80,4 +80,5 @@ void main() {
   Real surfaceAway = mix(p.extra.w, max(atSurface.z - atSurface.y, 0.0), atSurface.w);
   o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surfaceDirect, surfaceToward, surfaceAway);
   lights[i] = o;
+  writeSunGrid(i, p);
 }

@@ -19,6 +19,7 @@ struct ParticleLight {
   Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
   Real surfaceDirect;        // the direct sunlight the other particles let reach its sunlit surface (clouds/light.comp)
   Vec2 surfaceDepths;        // the other particles' optical depth towards and away from the sun there
+  uint index;                // the particle's index (its grid of sun depth readings, clouds/common.glsl)
 };
 
 // Distance from the camera along dir to the ground (seen from above the layer, near the
@@ -122,9 +123,10 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
       if (toCut_m > 0.0) selfPath_m.x = min(selfPath_m.x, toCut_m); else selfPath_m.y = min(selfPath_m.y, -toCut_m);
     }
     Real selfSigma = sigma * cloudFrame.diffusion.y;
-    // The direct sunlight per pixel (the sun depth map), at the point where the sun's ray to the
-    // pixel's point leaves the particle: the silver lining of a back-lit cloud and the lit side of
-    // a wide one are thinner than a particle, which the per-particle occlusion cannot show.
+    // The direct sunlight across the particle (the sun depth map, read at the particle's grid of
+    // nodes where the sun's rays through them leave it, interpolated at the pixel's point): the
+    // silver lining of a back-lit cloud and the lit side of a wide one are thinner than a
+    // particle, which the per-particle occlusion cannot show.
     // Towards the outline it gives way to the light at the particle's sunlit surface: a rim
     // pixel's point lies at the particle's side, which inside a cloud is deep among its
     // neighbours, and each particle's outline drew a dark ring over the lit tops around it.
@@ -137,7 +139,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // Towards the outline both go to the sunlit surface's, like the direct light.
     Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
     if (pixelShare > 0.0) {
-      Vec4 map = sunDepthRead(p, dir * tPoint + cloudFrame.toSun.xyz * selfPath_m.x);
+      Vec4 map = sunGridRead(p, light.index, dir * tPoint);
       direct = mix(direct, mix(occlusion, map.x, map.w), pixelShare);
       othersToward = mix(othersToward, mix(p.extra.z, min(map.y, map.z), map.w), pixelShare);
       othersAway = mix(othersAway, mix(p.extra.w, max(map.z - map.y, 0.0), map.w), pixelShare);

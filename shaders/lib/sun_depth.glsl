@@ -39,6 +39,56 @@ CUMULUS_FN Real sunDepthTau(Vec4 texel, Real s) {
   return min(tau, texel.w);
 }
 
+// ---- a grid of readings per particle
+// The particle shading does not read the map per pixel: each particle reads it at a grid of
+// CLOUD_SUN_GRID x CLOUD_SUN_GRID nodes across its shadow (clouds/light.comp, once per frame),
+// each where the sun's ray through the node leaves it, and a pixel interpolates the four nodes
+// around its point. The reading's four texels, chord solves and knot arithmetic per fragment
+// cost ~15 % of the particle pass; the grid's nodes are ~1/3 of a particle's width apart, which
+// keeps the light's change across a particle (its lit and shaded sides) and leaves out what is
+// finer (the map's 64 m texels are finer than that only for the nearest particles).
+// (needs shared/cloud_bindings.h)
+
+// The particle's extent along the map's axes u and v: its shadow's bounding box half-widths.
+CUMULUS_FN Vec2 sunGridExtent(Vec3 axisU, Vec3 axisV, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii) {
+  Vec3 du = Vec3(dot(axisX, axisU), dot(axisY, axisU), dot(axisZ, axisU)) * radii;
+  Vec3 dv = Vec3(dot(axisX, axisV), dot(axisY, axisV), dot(axisZ, axisV)) * radii;
+  return Vec2(length(du), length(dv));
+}
+
+// Node (i, j) of the particle's grid (i along u, j along v, over its extent): the camera-relative
+// point where the sun's ray through the node leaves the particle's cut solid, or where the ray
+// passes nearest its centre when it misses it (a smooth extension for the interpolation).
+CUMULUS_FN Vec3 sunGridNode(Vec3 toSun, Vec3 axisU, Vec3 axisV, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut,
+                            int i, int j) {
+  Vec2 extent = sunGridExtent(axisU, axisV, axisX, axisY, axisZ, radii);
+  Vec2 offset = (Vec2(Real(i), Real(j)) * (2.0 / Real(CLOUD_SUN_GRID - 1)) - 1.0) * extent;
+  Vec3 rel = axisU * offset.x + axisV * offset.y;  // from the centre, on the plane through it across the sun
+  Vec3 inverseRadii = Vec3(1.0) / radii;
+  Vec3 q = Vec3(dot(rel, axisX), dot(rel, axisY), dot(rel, axisZ)) * inverseRadii;
+  Vec3 sunQ = Vec3(dot(toSun, axisX), dot(toSun, axisY), dot(toSun, axisZ)) * inverseRadii;
+  CutSphereChord c = cutSphereChord(q, sunQ, cut);
+  Real t = (c.rho2 < 1.0 && !c.levelBelow && c.t1 > c.t0) ? c.t1 : c.tMid;
+  return centre + rel + toSun * t;
+}
+
+// The grid coordinates (in nodes, 0 .. CLOUD_SUN_GRID - 1) of a camera-relative point of the
+// particle, clamped to the grid.
+CUMULUS_FN Vec2 sunGridCoordinates(Vec3 point, Vec3 centre, Vec3 axisU, Vec3 axisV, Vec2 extent) {
+  Vec3 rel = point - centre;
+  Vec2 d = Vec2(dot(rel, axisU), dot(rel, axisV)) / max(extent, Vec2(1e-6));
+  return clamp((d + 1.0) * 0.5, 0.0, 1.0) * Real(CLOUD_SUN_GRID - 1);
+}
+
+// The grid cell (its lower node) holding grid coordinates g.
+CUMULUS_FN IVec2 sunGridCell(Vec2 g) { return IVec2(min(floor(g), Vec2(Real(CLOUD_SUN_GRID - 2)))); }
+
+// The bilinear interpolation at grid coordinates g of the cell's nodes (lower u and v first).
+CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 g) {
+  Vec2 f = g - Vec2(sunGridCell(g));
+  return mix(mix(n00, n10, f.x), mix(n01, n11, f.x), f.y);
+}
+
 // ---- reading the map per pixel: the includer provides Vec4 fetchSunDepth(IVec2 texel) and
 // defines SUN_DEPTH_HAS_MAP before including (the particle shaders read the storage image, the
 // CPU tests a SunDepthMap).
