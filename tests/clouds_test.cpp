@@ -993,7 +993,8 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
 }
 
 namespace sundepthread {
-// shaders/lib/sun_depth.glsl's per-pixel reading, as the particle shaders run it, on a CPU map.
+// shaders/lib/sun_depth.glsl's reading at a point (as clouds/light.comp runs it at each particle's
+// grid nodes) and the grid's interpolation, on a CPU map.
 CUMULUS_SHADER_TYPES(double)
 const SunDepthMap* readMap = nullptr;
 bool readOutside = false;  // a fetch outside the map (the shader's imageLoad would read 0)
@@ -1057,7 +1058,7 @@ lut::gpu::CloudParticle tiltedParticle(glm::vec3 centre, float sigma, float cut)
 }
 }  // namespace sundepthread
 
-// The map holds each particle's own depth too; read per pixel, a particle alone lets all the
+// The map holds each particle's own depth too; read at any of its points, a particle alone lets all the
 // sunlight through at every point of it (its own shadow is in its LUTs), on either side of the
 // texels' rays, also at its flat base, and the other particles' depth towards the sun and their
 // whole column are 0. A reading that subtracted nothing would give e^-20 in its middle.
@@ -1085,9 +1086,10 @@ TEST(SunDepthMap, APixelIsNotShadowedByItsOwnParticle) {
 }
 
 // The particle's grid of readings: every node sits where the sun's ray through it leaves the
-// particle (on its sphere or its flat base, with nothing of it further towards the sun), or
-// nearest its centre when the ray misses it, and a point's grid coordinates at a node are the
-// node's indices, so the shading's interpolation meets each node's reading there.
+// particle (on its sphere or its flat base, with nothing of it further towards the sun), and a
+// point's grid coordinates at a node are the node's indices (for a node pulled inwards because
+// its ray would have missed the particle, on the way from the middle towards them), so the
+// shading's interpolation meets each node's reading there.
 TEST(SunDepthMap, AParticlesGridNodesLieWhereTheSunLeavesIt) {
   using namespace sundepthread;
   const lut::gpu::CloudParticle p = tiltedParticle({300.0f, 1800.0f, -2000.0f}, 0.06f, -0.4f);
@@ -1097,22 +1099,28 @@ TEST(SunDepthMap, AParticlesGridNodesLieWhereTheSunLeavesIt) {
     glm::dvec3 u, v;
     lightSpaceAxes(toSun, &u, &v);
     const glm::dvec2 extent = sunGridExtent(u, v, ax, ay, az, radii);
-    int hits = 0;
+    int hits = 0, inPlace = 0;
     for (int j = 0; j < CLOUD_SUN_GRID; ++j)
       for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
         const glm::dvec3 node = sunGridNode(toSun, u, v, c, ax, ay, az, radii, double(p.extra.y), i, j);
         const glm::dvec2 g = sunGridCoordinates(node, c, u, v, extent);
-        EXPECT_NEAR(g.x, double(i), 1e-9);
-        EXPECT_NEAR(g.y, double(j), 1e-9);
+        const glm::dvec2 middle(0.5 * (CLOUD_SUN_GRID - 1)), toNode = glm::dvec2(i, j) - middle, toG = g - middle;
+        EXPECT_NEAR(toNode.x * toG.y - toNode.y * toG.x, 0.0, 1e-9) << i << ", " << j;
+        const double along = glm::dot(toG, toNode) / glm::dot(toNode, toNode);
+        EXPECT_GT(along, 0.0);
+        EXPECT_LE(along, 1.0 + 1e-9);
+        if (along > 1.0 - 1e-9) ++inPlace;
         const glm::dvec3 q = sundepthtest::toParticleUnits(p, node - c), dq = sundepthtest::toParticleUnits(p, toSun);
         const CutSphereChord above = cutSphereChord(q + dq * 1e-3, dq, double(p.extra.y));
         const bool inside = glm::dot(q, q) <= 1.0 + 1e-9 && q.y >= double(p.extra.y) - 1e-9;
-        if (!inside) continue;  // a ray that misses the particle
+        EXPECT_TRUE(inside) << "node " << i << ", " << j << " off the particle";
+        if (!inside) continue;
         ++hits;
         EXPECT_TRUE(std::abs(glm::length(q) - 1.0) < 1e-9 || std::abs(q.y - double(p.extra.y)) < 1e-9) << i << ", " << j;
         EXPECT_FALSE(above.rho2 < 1.0 && above.t1 > std::max(above.t0, 0.0)) << "more of the particle towards the sun at " << i << ", " << j;
       }
-    EXPECT_GE(hits, 4);  // the middle nodes at least
+    EXPECT_EQ(hits, CLOUD_SUN_GRID * CLOUD_SUN_GRID);
+    EXPECT_GE(inPlace, 4);  // the middle nodes at least
   }
 }
 
@@ -1128,7 +1136,7 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
   using namespace sundepthread;
   constexpr double kWorst = 0.005, kMean = 0.002;
   // The particle's grid of readings, which the shading interpolates, against the exact value:
-  // its nodes are ~330 m apart here, across an occluder whose chord changes over ~900 m (0.013).
+  // its nodes are ~230 m apart here, across an occluder whose chord changes over ~900 m (0.0145).
   constexpr double kGridWorst = 0.025;
   // Of the whole column: four texels' readings of a chord that is concave across them, h^2/8 |chord''|
   // with h = 64 m: 0.6 % through the middle of a particle of radius 300 m, ~2 % at 0.7 of it.

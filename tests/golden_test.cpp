@@ -448,9 +448,9 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
 // column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
 // they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
-// be at least kEdgesOverBases times the darkest 10 %. Measured 3.61; 3.39 with the shader's exit
+// be at least kEdgesOverBases times the darkest 10 %. Measured 3.69; 3.51 with the shader's exit
 // factor set to 1, so the bound sits between them and a shader that drops column.w fails here.
-// (4.06 with the light diffusing through the cloud taking the walk's columns, per particle, whose
+// (4.18 with the light diffusing through the cloud taking the walk's columns, per particle, whose
 // bases were darker and patchy; 2.40 while the direct sunlight was one value per particle,
 // before the sun depth map lit the sunlit sides per pixel; 2.77 while the outline's eroded rim kept its
 // chord's whole single scattering, which made the brightest pixels. The renders are the same
@@ -458,7 +458,7 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // LightOcclusion.StoresTheExitFactorOfEachParticle and Diffusion.ObliqueSlabMatchesMonteCarlo
 // check the factor on the CPU.
 TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
-  constexpr double kEdgesOverBases = 3.5;
+  constexpr double kEdgesOverBases = 3.6;
   RenderRequest req = loadScene("default");
   const image::FloatImage img = render(req);
   RenderRequest clear = req;
@@ -480,7 +480,7 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
-// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.90; 2.14 while the
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.75; 2.14 while the
 // direct sunlight was one value per particle (5bef148), from its centre, which at this sun
 // lies 45-110 optical depths deep in most clouds (the per-pixel sun depth map,
 // shaders/lib/sun_depth.glsl, reaches the sunlit sides).
@@ -520,11 +520,11 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // sun's 35 degrees reflects ~0.8 of what reaches a unit of its area, Diffusion.Oblique...), the
   // ground (albedo 0.3) gets the same per unit area: seen from above through the haze, the
   // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
-  // the median of the same pixels with no clouds. Measured 2.33; without the light diffusing
-  // through the cloud 1.70, with the diffusion's columns from the walk (per particle, through its
-  // centre) rather than the sun depth map (through the pixel's point) 1.95, so the bound sits above
+  // the median of the same pixels with no clouds. Measured 2.34; without the light diffusing
+  // through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
+  // centre) rather than the sun depth map (through the pixel's point) 1.91, so the bound sits above
   // both; with the diffuse light taken per unit area across the beam instead of the cloud's (no
-  // slabExitFactor) 3.26, which this does not catch (WideCloudsHaveDarkerBasesThanSunlitEdges
+  // slabExitFactor) 3.19, which this does not catch (WideCloudsHaveDarkerBasesThanSunlitEdges
   // does). While the direct sunlight was one
   // value per particle the tops' came mostly through the diffusion (2.24; 1.06 without it, 3.39
   // without the factor): a top particle's centre lies deep in its cloud, so the walk left it

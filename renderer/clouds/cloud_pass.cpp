@@ -155,12 +155,14 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     lightBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(lightBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(lut::gpu::CloudParticleLight),
                                                     VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
-    sunGridBuffer_ = vk::Buffer();
-    CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4),
-                                                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
     visibleBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
+  }
+  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4);
+  if (!sunGridBuffer_.get() || sunGridBuffer_.size() < gridBytes) {
+    sunGridBuffer_ = vk::Buffer();
+    CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, gridBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
   }
   if (!particles.empty()) std::memcpy(particleBuffer_.mapped(), particles.data(), particles.size() * sizeof(particles[0]));
   std::memcpy(frameBuffer_.mapped(), &frame, sizeof frame);

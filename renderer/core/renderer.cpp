@@ -175,8 +175,8 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     h.shadow = clouds::computeSunShadowMap(shafts ? h.particles : std::vector<lut::gpu::CloudParticle>{}, toSun,
                                            request.camera.position_m, shafts ? 256 : 1, 125.0);
     phases.lap("cpu.shadow_map");
-    // The direct sunlight per pixel: the sun depth map around the camera, on the shadow map's
-    // axes. Beyond it the particles keep their per-particle occlusion.
+    // The direct sunlight across each particle: the sun depth map around the camera, on the
+    // shadow map's axes. Beyond it the particles keep their per-particle occlusion.
     h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, kSunDepthTexels, kSunDepthTexel_m);
     phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);

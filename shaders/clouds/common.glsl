@@ -21,7 +21,14 @@ layout(binding = CLOUD_BINDING_SUN_DEPTH, rgba32f) uniform readonly image2D sunD
 Vec4 fetchSunDepth(IVec2 texel) { return imageLoad(sunDepthMap, texel); }
 #define SUN_DEPTH_HAS_MAP
 #include "lib/sun_depth.glsl"
-layout(std430, binding = CLOUD_BINDING_SUN_GRID) buffer SunGrid { Vec4 sunGrid[]; };
+// Written by clouds/light.comp (which defines CLOUD_SUN_GRID_WRITER), read by the particle
+// shaders: a fragment stage may not write storage buffers on devices without
+// fragmentStoresAndAtomics, so everywhere else it is read-only.
+#ifdef CLOUD_SUN_GRID_WRITER
+layout(std430, binding = CLOUD_BINDING_SUN_GRID) writeonly buffer SunGrid { Vec4 sunGrid[]; };
+#else
+layout(std430, binding = CLOUD_BINDING_SUN_GRID) readonly buffer SunGrid { Vec4 sunGrid[]; };
+#endif
 IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
 IVec2 irradianceSize() { return imageSize(irradianceLut); }
@@ -70,6 +77,7 @@ Vec4 sunDepthRead(CloudParticle p, Vec3 point) {
                       p.centre_m.w * cloudFrame.diffusion.y, point);
 }
 
+#ifdef CLOUD_SUN_GRID_WRITER
 // Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
 // frame by clouds/light.comp.
 void writeSunGrid(uint index, CloudParticle p) {
@@ -82,6 +90,7 @@ void writeSunGrid(uint index, CloudParticle p) {
     }
 }
 
+#else
 // The grid's reading (sunDepthRead's four values) at a camera-relative point of particle p:
 // the four nodes around it, interpolated bilinearly.
 Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
@@ -92,3 +101,4 @@ Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
   uint at = index * uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + uint(cell.y * CLOUD_SUN_GRID + cell.x);
   return sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + uint(CLOUD_SUN_GRID)], sunGrid[at + uint(CLOUD_SUN_GRID) + 1u], g);
 }
+#endif

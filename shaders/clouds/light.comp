@@ -4,6 +4,7 @@
 // CPU), its multiple scattering per unit opacity, the ambient light, and the air between it and
 // the camera. Every pixel of the particle
 // uses the same values (the particle is small against the scale these vary on).
+#define CLOUD_SUN_GRID_WRITER
 #include "clouds/common.glsl"
 layout(local_size_x = 64) in;
 layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) writeonly buffer Lights { CloudParticleLight lights[]; };

@@ -1,8 +1,9 @@
 // The sun depth map: per texel of a light-space grid (rays along the sun, as the shafts' shadow
 // map), the optical depth tau(s) of all the particles between the sun and the point at
 // coordinate s along the ray (towards the sun, camera-relative metres). The particle shading
-// reads it per pixel, so the sunlight can change across a particle: bright where the pixel's
-// point lies near its cloud's sunlit surface (the silver lining of a back-lit cloud, the lit
+// reads it across each particle (a grid of readings per particle, interpolated per pixel), so the
+// sunlight can change across a particle: bright where the pixel's point lies near its cloud's
+// sunlit surface (the silver lining of a back-lit cloud, the lit
 // side of a wide one), dark deeper in, where the per-particle light occlusion gives one value
 // for the whole particle. Built on the CPU (renderer/clouds/shadow.cpp); shared by the GPU and
 // the CPU (see shared/prelude.h).
@@ -46,7 +47,8 @@ CUMULUS_FN Real sunDepthTau(Vec4 texel, Real s) {
 // around its point. The reading's four texels, chord solves and knot arithmetic per fragment
 // cost ~15 % of the particle pass; the grid's nodes are ~1/3 of a particle's width apart, which
 // keeps the light's change across a particle (its lit and shaded sides) and leaves out what is
-// finer (the map's 64 m texels are finer than that only for the nearest particles).
+// finer (the map's 64 m texels are finer than the nodes for every particle; it shows on the
+// nearest).
 // (needs shared/cloud_bindings.h)
 
 // The particle's extent along the map's axes u and v: its shadow's bounding box half-widths.
@@ -56,19 +58,40 @@ CUMULUS_FN Vec2 sunGridExtent(Vec3 axisU, Vec3 axisV, Vec3 axisX, Vec3 axisY, Ve
   return Vec2(length(du), length(dv));
 }
 
-// Node (i, j) of the particle's grid (i along u, j along v, over its extent): the camera-relative
-// point where the sun's ray through the node leaves the particle's cut solid, or where the ray
-// passes nearest its centre when it misses it (a smooth extension for the interpolation).
+// The grid spans this share of the particle's extent, so that its corners lie on the outline of a
+// round particle's shadow: nodes outside the shadow would read the light beside the particle.
+const Real SUN_GRID_SPAN = 0.7071;
+
+// Node (i, j) of the particle's grid (i along u, j along v, over SUN_GRID_SPAN of its extent): the
+// camera-relative point where the sun's ray through the node leaves the particle's cut solid. A
+// node whose ray would miss the particle (a corner of an elongated shadow) is pulled towards the
+// centre until its ray passes just inside the outline (at 0.99 of the radius), and further where
+// the flat base cuts its chord away.
 CUMULUS_FN Vec3 sunGridNode(Vec3 toSun, Vec3 axisU, Vec3 axisV, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut,
                             int i, int j) {
   Vec2 extent = sunGridExtent(axisU, axisV, axisX, axisY, axisZ, radii);
-  Vec2 offset = (Vec2(Real(i), Real(j)) * (2.0 / Real(CLOUD_SUN_GRID - 1)) - 1.0) * extent;
+  Vec2 offset = (Vec2(Real(i), Real(j)) * (2.0 / Real(CLOUD_SUN_GRID - 1)) - 1.0) * extent * SUN_GRID_SPAN;
   Vec3 rel = axisU * offset.x + axisV * offset.y;  // from the centre, on the plane through it across the sun
   Vec3 inverseRadii = Vec3(1.0) / radii;
   Vec3 q = Vec3(dot(rel, axisX), dot(rel, axisY), dot(rel, axisZ)) * inverseRadii;
   Vec3 sunQ = Vec3(dot(toSun, axisX), dot(toSun, axisY), dot(toSun, axisZ)) * inverseRadii;
   CutSphereChord c = cutSphereChord(q, sunQ, cut);
-  Real t = (c.rho2 < 1.0 && !c.levelBelow && c.t1 > c.t0) ? c.t1 : c.tMid;
+  // The closest approach scales with the offset (the rays are parallel, through the centre's plane).
+  if (c.rho2 > 0.98) {
+    Real pull = sqrt(0.98 / c.rho2);
+    rel = rel * pull;
+    q = q * pull;
+    c = cutSphereChord(q, sunQ, cut);
+  }
+  // A ray the flat base takes the whole chord of (under it, for a low sun) is pulled further in,
+  // halving its offset until it meets the solid (the middle ray always does while the centre is
+  // above the base).
+  for (int k = 0; k < 6 && (c.levelBelow || c.t1 <= c.t0); ++k) {
+    rel = rel * 0.5;
+    q = q * 0.5;
+    c = cutSphereChord(q, sunQ, cut);
+  }
+  Real t = c.rho2 < 1.0 ? c.t1 : c.tMid;
   return centre + rel + toSun * t;
 }
 
@@ -76,12 +99,12 @@ CUMULUS_FN Vec3 sunGridNode(Vec3 toSun, Vec3 axisU, Vec3 axisV, Vec3 centre, Vec
 // particle, clamped to the grid.
 CUMULUS_FN Vec2 sunGridCoordinates(Vec3 point, Vec3 centre, Vec3 axisU, Vec3 axisV, Vec2 extent) {
   Vec3 rel = point - centre;
-  Vec2 d = Vec2(dot(rel, axisU), dot(rel, axisV)) / max(extent, Vec2(1e-6));
+  Vec2 d = Vec2(dot(rel, axisU), dot(rel, axisV)) / max(extent * SUN_GRID_SPAN, Vec2(1e-6));
   return clamp((d + 1.0) * 0.5, 0.0, 1.0) * Real(CLOUD_SUN_GRID - 1);
 }
 
 // The grid cell (its lower node) holding grid coordinates g.
-CUMULUS_FN IVec2 sunGridCell(Vec2 g) { return IVec2(min(floor(g), Vec2(Real(CLOUD_SUN_GRID - 2)))); }
+CUMULUS_FN IVec2 sunGridCell(Vec2 g) { return IVec2(clamp(floor(g), Vec2(0.0), Vec2(Real(CLOUD_SUN_GRID - 2)))); }
 
 // The bilinear interpolation at grid coordinates g of the cell's nodes (lower u and v first).
 CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 g) {
@@ -89,9 +112,9 @@ CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 
   return mix(mix(n00, n10, f.x), mix(n01, n11, f.x), f.y);
 }
 
-// ---- reading the map per pixel: the includer provides Vec4 fetchSunDepth(IVec2 texel) and
-// defines SUN_DEPTH_HAS_MAP before including (the particle shaders read the storage image, the
-// CPU tests a SunDepthMap).
+// ---- reading the map at a point: the includer provides Vec4 fetchSunDepth(IVec2 texel) and
+// defines SUN_DEPTH_HAS_MAP before including (clouds/light.comp reads the storage image, the CPU
+// tests a SunDepthMap).
 // An upper bound on tau at coordinate `at` of a texel's ray, from its knots below `at` and its
 // whole depth (at the bottom): the depth there less the particle's own extinction `ownSigma`
 // over the part of its own chord [ownLow, ownHigh] between (the particle's own medium is at
@@ -125,9 +148,9 @@ struct SunDepthFrame {
 //      interpolated bilinearly;
 //   y: their optical depth towards the sun from there (the same readings, interpolated in depth;
 //      past tau 3 only the knots' extension, capped by the bound: rough, but the light diffusing
-//      through the column, which takes it, changes slowly there). `point` is where the sun's ray
-//      from the pixel's point leaves the particle, so other particles overlapping the particle
-//      between the two count in z, not in y;
+//      through the column, which takes it, changes slowly there). `point` is where a sun's ray
+//      leaves the particle (a grid node's), so other particles overlapping the particle below
+//      it count in z, not in y;
 //   z: their whole column along the sun through there: each texel's whole depth less the
 //      particle's own chord on its ray, both exact (the light diffusing through the cloud's
 //      column, lib/diffusion.glsl, from the cloud rather than from the particle's neighbours);
