@@ -41,15 +41,11 @@ void forEachFootprintTexel(const std::vector<lut::gpu::CloudParticle>& particles
     const glm::dvec3 c(glm::vec3(p.centre_m));
     const glm::dvec3 axes[3] = {glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)), glm::dvec3(glm::vec3(p.axisZ))};
     const double radii[3] = {p.axisX.w, p.axisY.w, p.axisZ.w};
-    // The ellipsoid's extent along u and v (its support: sqrt of sum (r_i a_i . u)^2), which
-    // bounds its shadow on the grid; for the flattened particles about half the texels of a
-    // square of the largest radius.
-    glm::dvec2 extent(0.0);
-    for (int a = 0; a < 3; ++a) {
-      const glm::dvec2 d(radii[a] * glm::dot(axes[a], g.axisU), radii[a] * glm::dot(axes[a], g.axisV));
-      extent += d * d;
-    }
-    extent = glm::sqrt(extent) * (1.0 + 1e-6) + 1e-3;  // the axes are float: orthonormal to ~1e-7
+    // The ellipsoid's extent along u and v (its support, sundepth::sunGridExtent), which bounds its
+    // shadow on the grid; for the flattened particles about half the texels of a square of the
+    // largest radius. The margin: the axes are float, orthonormal to ~1e-7.
+    const glm::dvec2 extent =
+        sundepth::sunGridExtent(g.axisU, g.axisV, axes[0], axes[1], axes[2], glm::dvec3(radii[0], radii[1], radii[2])) * (1.0 + 1e-6) + 1e-3;
     const glm::dvec2 cuv(glm::dot(c, g.axisU), glm::dot(c, g.axisV));
     const glm::ivec2 lo = glm::ivec2(glm::floor((cuv - extent - g.origin_m) / texel_m));
     const glm::ivec2 hi = glm::ivec2(glm::floor((cuv + extent - g.origin_m) / texel_m));

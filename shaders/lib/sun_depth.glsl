@@ -51,11 +51,15 @@ CUMULUS_FN Real sunDepthTau(Vec4 texel, Real s) {
 // nearest).
 // (needs shared/cloud_bindings.h)
 
+// A vector's components along a particle's unit axes, each times `scale` (1 / the radii: the
+// particle's unit-sphere frame; the radii: its support along the vector).
+CUMULUS_FN Vec3 sunDepthAlongAxes(Vec3 v, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 scale) {
+  return Vec3(dot(v, axisX), dot(v, axisY), dot(v, axisZ)) * scale;
+}
+
 // The particle's extent along the map's axes u and v: its shadow's bounding box half-widths.
 CUMULUS_FN Vec2 sunGridExtent(Vec3 axisU, Vec3 axisV, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii) {
-  Vec3 du = Vec3(dot(axisX, axisU), dot(axisY, axisU), dot(axisZ, axisU)) * radii;
-  Vec3 dv = Vec3(dot(axisX, axisV), dot(axisY, axisV), dot(axisZ, axisV)) * radii;
-  return Vec2(length(du), length(dv));
+  return Vec2(length(sunDepthAlongAxes(axisU, axisX, axisY, axisZ, radii)), length(sunDepthAlongAxes(axisV, axisX, axisY, axisZ, radii)));
 }
 
 // The grid spans this share of the particle's extent, so that its corners lie on the outline of a
@@ -73,8 +77,8 @@ CUMULUS_FN Vec3 sunGridNode(Vec3 toSun, Vec3 axisU, Vec3 axisV, Vec3 centre, Vec
   Vec2 offset = (Vec2(Real(i), Real(j)) * (2.0 / Real(CLOUD_SUN_GRID - 1)) - 1.0) * extent * SUN_GRID_SPAN;
   Vec3 rel = axisU * offset.x + axisV * offset.y;  // from the centre, on the plane through it across the sun
   Vec3 inverseRadii = Vec3(1.0) / radii;
-  Vec3 q = Vec3(dot(rel, axisX), dot(rel, axisY), dot(rel, axisZ)) * inverseRadii;
-  Vec3 sunQ = Vec3(dot(toSun, axisX), dot(toSun, axisY), dot(toSun, axisZ)) * inverseRadii;
+  Vec3 q = sunDepthAlongAxes(rel, axisX, axisY, axisZ, inverseRadii);
+  Vec3 sunQ = sunDepthAlongAxes(toSun, axisX, axisY, axisZ, inverseRadii);
   CutSphereChord c = cutSphereChord(q, sunQ, cut);
   // The closest approach scales with the offset (the rays are parallel, through the centre's plane).
   if (c.rho2 > 0.98) {
@@ -175,12 +179,12 @@ CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axis
   // In the particle's unit-sphere frame: the sun, the first texel's ray at coordinate s, and the
   // steps to the next texel along u and v.
   Vec3 inverseRadii = Vec3(1.0) / radii;
-  Vec3 sunQ = Vec3(dot(f.toSun, axisX), dot(f.toSun, axisY), dot(f.toSun, axisZ)) * inverseRadii;
+  Vec3 sunQ = sunDepthAlongAxes(f.toSun, axisX, axisY, axisZ, inverseRadii);
   Vec2 uv0 = Vec2(map.x, map.y) + (base + 0.5) * map.z;
   Vec3 rel0 = f.axisU * uv0.x + f.axisV * uv0.y + f.toSun * s - centre;
-  Vec3 q0 = Vec3(dot(rel0, axisX), dot(rel0, axisY), dot(rel0, axisZ)) * inverseRadii;
-  Vec3 stepU = Vec3(dot(f.axisU, axisX), dot(f.axisU, axisY), dot(f.axisU, axisZ)) * inverseRadii * map.z;
-  Vec3 stepV = Vec3(dot(f.axisV, axisX), dot(f.axisV, axisY), dot(f.axisV, axisZ)) * inverseRadii * map.z;
+  Vec3 q0 = sunDepthAlongAxes(rel0, axisX, axisY, axisZ, inverseRadii);
+  Vec3 stepU = sunDepthAlongAxes(f.axisU, axisX, axisY, axisZ, inverseRadii * map.z);
+  Vec3 stepV = sunDepthAlongAxes(f.axisV, axisX, axisY, axisZ, inverseRadii * map.z);
   r = Vec4(0.0, 0.0, 0.0, inside);
   for (int k = 0; k < 4; ++k) {
     Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
