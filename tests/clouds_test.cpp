@@ -1024,8 +1024,7 @@ glm::dvec4 readAll(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::Cloud
 }
 // The direct sunlight as the shading takes it: the map's, or the per-particle value beyond it.
 double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point, double perParticle) {
-  const glm::dvec4 r = readAll(m, toSun, p, point);
-  return glm::mix(perParticle, r.x, r.w);
+  return sunDepthLight(readAll(m, toSun, p, point), perParticle, 0.0, 0.0).x;
 }
 
 // The particle's grid of readings (clouds/common.glsl's writeSunGrid and sunGridRead, on the CPU).
@@ -1209,7 +1208,7 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
       sum += std::abs(got - exact);
       ++n;
       // What the shading takes: the particle's grid of readings (nodes ~1/3 of its width apart).
-      const double fromGrid = glm::mix(-1.0, gridRead(m, toSun, own, point).x, gridRead(m, toSun, own, point).w);
+      const double fromGrid = sunDepthLight(gridRead(m, toSun, own, point), -1.0, 0.0, 0.0).x;
       gridWorst = std::max(gridWorst, std::abs(fromGrid - exact));
       darkest = std::min(darkest, exact);
     }

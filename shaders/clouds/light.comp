@@ -73,13 +73,11 @@ void main() {
   Real toSurface_m = 1.0 / length(sunQ);
   if (sunQ.y < -1e-12) toSurface_m = min(toSurface_m, p.extra.y / sunQ.y);
   Vec4 atSurface = sunDepthRead(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m);
-  Real surfaceDirect = mix(o.sun.a, atSurface.x, atSurface.w);
   // And the other particles' depths there for the light diffusing through the cloud, so that an
   // outline's direct light and its slab come from the same place (the slab from the walk, deeper
   // at the centre, with the surface's direct light would clamp the diffuse light away).
-  Real surfaceToward = mix(p.extra.z, min(atSurface.y, atSurface.z), atSurface.w);
-  Real surfaceAway = mix(p.extra.w, max(atSurface.z - atSurface.y, 0.0), atSurface.w);
-  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surfaceDirect, surfaceToward, surfaceAway);
+  Vec3 surface = sunDepthLight(atSurface, o.sun.a, p.extra.z, p.extra.w);
+  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surface);
   lights[i] = o;
   writeSunGrid(i, p);
 }

@@ -139,10 +139,10 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // Towards the outline both go to the sunlit surface's, like the direct light.
     Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
     if (pixelShare > 0.0) {
-      Vec4 map = sunGridRead(p, light.index, dir * tPoint);
-      direct = mix(direct, mix(occlusion, map.x, map.w), pixelShare);
-      othersToward = mix(othersToward, mix(p.extra.z, min(map.y, map.z), map.w), pixelShare);
-      othersAway = mix(othersAway, mix(p.extra.w, max(map.z - map.y, 0.0), map.w), pixelShare);
+      Vec3 here = sunDepthLight(sunGridRead(p, light.index, dir * tPoint), occlusion, p.extra.z, p.extra.w);
+      direct = mix(direct, here.x, pixelShare);
+      othersToward = mix(othersToward, here.y, pixelShare);
+      othersAway = mix(othersAway, here.z, pixelShare);
     }
     Vec2 fluxes = cloudDiffuseFluxes(othersToward, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, othersAway, direct,
                                      cloudFrame.diffusion.x);

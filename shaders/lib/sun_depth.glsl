@@ -40,6 +40,13 @@ CUMULUS_FN Real sunDepthTau(Vec4 texel, Real s) {
   return min(tau, texel.w);
 }
 
+// What the shading takes from a reading r (sunDepthRead, or the grid's interpolation of them):
+// (direct sunlight, the other particles' depth towards the sun, away from it), the map's where
+// it holds the point (r.w) and otherwise the particle's own light-occlusion values.
+CUMULUS_FN Vec3 sunDepthLight(Vec4 r, Real perParticleDirect, Real perParticleToward, Real perParticleAway) {
+  return mix(Vec3(perParticleDirect, perParticleToward, perParticleAway), Vec3(r.x, min(r.y, r.z), max(r.z - r.y, 0.0)), r.w);
+}
+
 // ---- a grid of readings per particle
 // The particle shading does not read the map per pixel: each particle reads it at a grid of
 // CLOUD_SUN_GRID x CLOUD_SUN_GRID nodes across its shadow (clouds/light.comp, once per frame),
