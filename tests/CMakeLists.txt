@@ -41,6 +41,7 @@ add_dependencies(cumulus_cli_test cumulus)
 cumulus_add_test(cumulus_lut_test SOURCES lut_test.cpp LIBS cumulus_lut LABELS unit)
 cumulus_add_test(cumulus_lut_gpu_test SOURCES lut_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_lut LABELS gpu)
 cumulus_add_test(cumulus_clouds_test SOURCES clouds_test.cpp LIBS cumulus_clouds cumulus_image LABELS unit)
+cumulus_add_test(cumulus_reference_test SOURCES reference_test.cpp LIBS cumulus_clouds LABELS unit)
 cumulus_add_test(cumulus_volume_blend_test SOURCES volume_blend_test.cpp LIBS cumulus_clouds LABELS unit)
 cumulus_add_test(cumulus_clouds_gpu_test SOURCES clouds_gpu_test.cpp gpu_fixture.cpp LIBS cumulus_renderer LABELS gpu)
 

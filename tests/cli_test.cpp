@@ -457,6 +457,36 @@ TEST_F(Cli, ParticleRejectsBadArgumentsBeforeAnyWork) {
   EXPECT_EQ(outputs(), std::vector<std::string>{});
 }
 
+TEST_F(Cli, ReferenceRejectsBadArgumentsAndWritesAClearSkyBlack) {
+  const std::vector<std::vector<std::string>> cases = {
+      {"reference", "-o", "r", "--spp", "0"},          // no samples
+      {"reference", "-o", "r", "--spp", "many"},       // not a number
+      {"reference", "-o", "r", "--size", "10"},        // not WxH
+      {"reference", "a.json", "b.json"},               // two scenes
+  };
+  for (const auto& args : cases) {
+    const RunResult r = run(args);
+    EXPECT_EQ(r.exitCode, 2) << r.describe();
+  }
+  writeText("cube.json", R"({"camera":{"kind":"cubemap"},"output":{"width":8,"height":48}})");
+  const RunResult cube = run({"reference", "cube.json", "-o", "r"});
+  EXPECT_EQ(cube.exitCode, 2) << cube.describe();
+  EXPECT_TRUE(contains(cube.err, "perspective")) << cube.describe();
+  EXPECT_EQ(outputs(), std::vector<std::string>{"cube.json"});
+  // No clouds: every pixel black, and the file says what it is.
+  writeText("s.json", kSmallScene);
+  const RunResult r = run({"reference", "s.json", "-o", "r", "--spp", "2", "--components", "--quiet"});
+  ASSERT_EQ(r.exitCode, 0) << r.describe();
+  for (const char* name : {"r.exr", "r.single.exr", "r.multiple.exr"}) {
+    image::Attributes attrs;
+    const image::FloatImage img = readExrOrFail(path(name), &attrs);
+    EXPECT_EQ(img.width, 64);
+    EXPECT_EQ(img.height, 36);
+    for (size_t i = 0; i < img.pixelCount(); ++i) ASSERT_EQ(img.rgba[4 * i], 0.0f) << name;
+    EXPECT_TRUE(contains(attrs["cumulus:reference"], "sun only, in a vacuum")) << name;
+  }
+}
+
 TEST_F(Cli, BenchRejectsBadArguments) {
   EXPECT_EQ(run({"bench", "nosuch"}).exitCode, 2);
   EXPECT_EQ(run({"bench", "--repeat", "1"}).exitCode, 2);

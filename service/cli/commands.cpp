@@ -1,6 +1,7 @@
 #include "commands.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -22,7 +23,11 @@
 #include "core/version.hpp"
 #include "image/exr.hpp"
 #include "image/png.hpp"
+#include "clouds/field.hpp"
+#include "clouds/reference.hpp"
+#include "common/geometry.hpp"
 #include "lut/cloud_lut_gpu.hpp"
+#include "lut/cloud_luts.hpp"
 #include "shared/cloud_lut_constants.h"
 
 namespace cumulus::cli {
@@ -57,6 +62,16 @@ commands:
       --vfov-deg F (35, perspective) --extent-m E (2.4 R, orthographic image height)
       --size W[xH] (256) --phase hg|cs (hg) --g-sun G (0.9) --g-gather G (0.7)
       --components             also BASE.single.exr and BASE.multiple.exr
+  reference [SCENE.json|-]     a Monte Carlo reference of the scene's clouds (CPU, every order of
+                               scattering): the same particles, lit by the sun alone in a vacuum
+                               (no air, sky or ground), to BASE.exr (radiance, linear float);
+                               compare with the scene rendered with atmosphere densities and
+                               ground albedo 0 (see README)
+      -o, --output BASE (cumulus-reference) --spp N (16) --size WxH (the scene's output size)
+      --homogeneous            particles as homogeneous ellipsoids (extinction x the mean chord
+                               density, as the sun depth map takes them) instead of the
+                               reference particle's density
+      --components             also BASE.single.exr and BASE.multiple.exr
   bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
                                clouds) after a warm-up, print per-pass and whole-frame medians
       --repeat N (7) --size WxH (1280x720; a cube map or panorama uses W only)
@@ -89,8 +104,8 @@ struct Options {
 const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
                                                "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set",
-                                               "--kind", "--frames", "--time-step", "--pass-timing"};
-const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components"};
+                                               "--kind", "--frames", "--time-step", "--pass-timing", "--spp"};
+const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components", "--homogeneous"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
   Options o;
@@ -381,6 +396,19 @@ Status writeOutputs(const RenderRequest& request, const image::FloatImage& image
   return {};
 }
 
+// An integer option in [lo, hi]: an error message naming it, or nothing (out left as it was when absent).
+std::optional<std::string> integerOption(const Options& o, const std::string& name, int lo, int hi, int& out) {
+  auto v = o.get(name);
+  if (!v) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long n = std::strtol(v->c_str(), &end, 10);
+  if (end == v->c_str() || *end != '\0' || errno == ERANGE || n < lo || n > hi)
+    return name + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  out = int(n);
+  return std::nullopt;
+}
+
 int cmdRender(const Options& o) {
   if (o.positional.size() > 1) return usageError("render takes at most one scene file");
   auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
@@ -390,14 +418,7 @@ int cmdRender(const Options& o) {
     request->output.format = *f;
   }
   int repeat = 1;
-  if (auto r = o.get("--repeat")) {
-    try {
-      repeat = std::stoi(*r);
-    } catch (...) {
-      repeat = 0;
-    }
-    if (repeat < 1 || repeat > 1000) return usageError("--repeat must be an integer in [1, 1000]");
-  }
+  if (auto err = integerOption(o, "--repeat", 1, 1000, repeat)) return usageError(*err);
   WorkKind kind = WorkKind::Frame;
   if (auto k = o.get("--kind")) {
     auto parsed = parseWorkKind(*k);
@@ -634,6 +655,25 @@ std::optional<std::string> numberOption(const Options& o, const std::string& nam
   return std::nullopt;
 }
 
+// BASE.exr (the total) and, when `single` is given, BASE.single.exr and BASE.multiple.exr, each
+// with `attrs` and its component named.
+int writeScatteringExrs(const std::string& base, const image::Attributes& attrs, const image::FloatImage& total,
+                        const image::FloatImage* single, const image::FloatImage* multiple) {
+  auto write = [&](const std::string& path, const image::FloatImage& im, const std::string& what) -> int {
+    image::Attributes a = attrs;
+    a["cumulus:component"] = what;
+    if (auto s = image::writeExr(path, im, image::ExrPixelType::Float, a); !s) return fail(s.error());
+    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
+    return kExitOk;
+  };
+  if (int rc = write(base + ".exr", total, "total"); rc) return rc;
+  if (single) {
+    if (int rc = write(base + ".single.exr", *single, "single scattering"); rc) return rc;
+    if (int rc = write(base + ".multiple.exr", *multiple, "multiple scattering"); rc) return rc;
+  }
+  return kExitOk;
+}
+
 int cmdParticle(const Options& o) {
   if (!o.positional.empty()) return usageError("particle takes no positional arguments");
   auto base = o.get("--output");
@@ -706,20 +746,77 @@ int cmdParticle(const Options& o) {
        << toSun.y << ", " << toSun.z << ") irradiance 1; " << camera << " camera at (0, 0, " << distance
        << ") looking -Z, up +Y; phase " << phaseName << " g_sun " << gSun << " g_gather " << gGather
        << "; values: radiance per unit sun irradiance (sr^-1), alpha = opacity";
-  image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:particle", desc.str()}};
-  auto write = [&](const std::string& path, const image::FloatImage& im, const std::string& what) -> int {
-    image::Attributes a = attrs;
-    a["cumulus:component"] = what;
-    if (auto s = image::writeExr(path, im, image::ExrPixelType::Float, a); !s) return fail(s.error());
-    std::printf("wrote %s\n", std::filesystem::absolute(path).string().c_str());
-    return kExitOk;
-  };
-  if (int rc = write(*base + ".exr", img->total, "total"); rc) return rc;
-  if (o.has("--components")) {
-    if (int rc = write(*base + ".single.exr", img->single, "single scattering"); rc) return rc;
-    if (int rc = write(*base + ".multiple.exr", img->multiple, "multiple scattering"); rc) return rc;
+  const image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:particle", desc.str()}};
+  return writeScatteringExrs(*base, attrs, img->total, o.has("--components") ? &img->single : nullptr, &img->multiple);
+}
+
+int cmdReference(const Options& o) {
+  if (o.positional.size() > 1) return usageError("reference takes at most one scene file");
+  auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
+  if (!request) return fail(request.error());
+  if (request->camera.kind != "perspective")
+    return usageError("reference renders perspective cameras only (camera.kind is '" + request->camera.kind + "')");
+  int spp = 16;
+  if (auto err = integerOption(o, "--spp", 1, 65536, spp)) return usageError(*err);
+  if (auto v = o.get("--size")) {
+    int w = 0, h = 0;
+    char tail;
+    if (std::sscanf(v->c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 || w > 16384 || h > 16384)
+      return usageError("--size must be WxH with 1..16384 pixels per side, got '" + *v + "'");
+    request->output.width = w;
+    request->output.height = h;
   }
-  return kExitOk;
+  auto cs = Renderer::cloudSettings(*request);
+  if (!cs) return fail(cs.error());
+  const std::string base = o.get("--output").value_or("cumulus-reference");
+  // Coverage 0 is the clear sky, as in the renderer (the field would still spawn faint particles).
+  const auto particles = request->clouds.coverage > 0.0 ? clouds::buildParticles(*cs, request->camera.position_m)
+                                                        : std::vector<lut::gpu::CloudParticle>{};
+  const View view = Renderer::perspectiveView(*request);
+  clouds::FieldReferenceView rv;
+  rv.forward = view.basis.forward;
+  rv.right = view.basis.right;
+  rv.up = view.basis.up;
+  rv.tanHalfX = view.tanHalfX;
+  rv.tanHalfY = view.tanHalfY;
+  rv.width = view.width;
+  rv.height = view.height;
+  clouds::FieldReferenceSettings settings;
+  settings.samplesPerPixel = spp;
+  const bool homogeneous = o.has("--homogeneous");
+  const lut::DensityVolume volume = homogeneous ? lut::DensityVolume{} : lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
+  if (!homogeneous) settings.density = &volume;
+  const glm::dvec3 toSun = directionFromAzimuthElevation(request->sun.azimuth_deg, request->sun.elevation_deg);
+  const bool progress = !o.has("--quiet") && isatty(STDERR_FILENO);
+  const auto start = std::chrono::steady_clock::now();
+  const auto img = clouds::renderFieldReference(particles, toSun, rv, settings, [&](int rows) {
+    if (progress) std::fprintf(stderr, "\rcumulus: reference %3d %%", int(100.0 * rows / rv.height));
+  });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (progress) std::fprintf(stderr, "\n");
+  if (!o.has("--quiet"))
+    std::fprintf(stderr, "cumulus: %zu particles, %llu paths (%.1f scatterings each, %llu cut short) in %.1f s\n", particles.size(),
+                 (unsigned long long)img.paths, img.paths ? double(img.scatterings) / double(img.paths) : 0.0,
+                 (unsigned long long)img.truncatedPaths, seconds);
+  // Radiance: per unit irradiance times the sun's, per channel (the renderer's sunlight above the air).
+  double sun[3];
+  for (int c = 0; c < 3; ++c) sun[c] = atmosphere::kSolarIrradiance[c] * request->atmosphere.solarIrradianceScale;
+  auto image = [&](const std::vector<float>* a, const std::vector<float>* b) {
+    image::FloatImage im(img.width, img.height);
+    for (size_t i = 0; i < im.pixelCount(); ++i) {
+      const double v = double((*a)[i]) + (b ? double((*b)[i]) : 0.0);
+      for (int c = 0; c < 3; ++c) im.rgba[4 * i + c] = float(v * sun[c]);
+      im.rgba[4 * i + 3] = 1.0f;
+    }
+    return im;
+  };
+  std::ostringstream desc;
+  desc << (homogeneous ? "homogeneous ellipsoids" : "reference particle density") << "; " << spp
+       << " samples per pixel; sun only, in a vacuum; phase Henyey-Greenstein g " << settings.gSun << " (first scattering of sunlight), "
+       << settings.gGather << " (later)";
+  const image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:reference", desc.str()}};
+  const image::FloatImage single = image(&img.single, nullptr), multiple = image(&img.multiple, nullptr);
+  return writeScatteringExrs(base, attrs, image(&img.single, &img.multiple), o.has("--components") ? &single : nullptr, &multiple);
 }
 
 }  // namespace
@@ -743,6 +840,7 @@ int run(const std::vector<std::string>& args) {
   if (cmd == "precompute") return cmdPrecompute(*opts);
   if (cmd == "lut") return cmdLutDump(*opts);
   if (cmd == "particle") return cmdParticle(*opts);
+  if (cmd == "reference") return cmdReference(*opts);
   if (cmd == "bench") return cmdBench(*opts);
   if (cmd == "version") {
     std::printf("%s\n", kRendererName);
