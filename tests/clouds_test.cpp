@@ -906,6 +906,7 @@ TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
   for (int y = 0; y < m.size; ++y)
     for (int x = 0; x < m.size; ++x) {
       const glm::vec4 texel = m.texels[size_t(y) * size_t(m.size) + size_t(x)];
+      const glm::vec4 lower = m.texels[size_t(m.size + y) * size_t(m.size) + size_t(x)];
       const glm::dvec2 uv = texelCentre(m, x, y);
       const double total = bruteTau({p}, m, toSun, uv, -1e5);
       if (total < sundepth::SUN_DEPTH_TOP_TAU) {
@@ -918,7 +919,7 @@ TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
       EXPECT_NEAR(texel.w, total, kFloatTau);
       // From 1 km above the top to 3 km below it (well below the bottom).
       for (double s = double(texel.x) + 1000.0; s > double(texel.x) - 3000.0; s -= 37.0) {
-        const double exact = bruteTau({p}, m, toSun, uv, s), read = sundepth::sunDepthTau(glm::dvec4(texel), s);
+        const double exact = bruteTau({p}, m, toSun, uv, s), read = sundepth::sunDepthTau(glm::dvec4(texel), glm::dvec4(lower), s);
         const double top = exact <= sundepth::SUN_DEPTH_TOP_TAU + kFloatTau ? exact : 0.0;  // read as 0
         ASSERT_NEAR(read, exact, top + kFloatTau) << x << ", " << y << " s " << s;
         ++checked;
@@ -933,7 +934,7 @@ TEST(SunDepthMap, ReadsOneParticlesColumnExactly) {
 // finds the crossings exactly), and its whole depth is the sum of its chords; between knots the
 // linear reading is off where chords start or end, and the sunlight it gives, exp(-tau), stays
 // within kTransmittanceError of the exact one (kMeanTransmittanceError on average where it is
-// partly through). Measured: worst 0.17 over 35 500 points, mean 0.0034 over the 1923 of them
+// partly through). Measured: worst 0.17 over 35 500 points, mean 0.0033 over the 1923 of them
 // where tau is 0.05-5 (worst 0.57 while the top was where the first chord starts: a grazing tip
 // high above made the gap below it read as shadow).
 TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
@@ -941,6 +942,10 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
   constexpr double kKnotTau = 2e-3;  // float coordinates (2 mm x extinctions up to 0.1 per m) and the sums
   constexpr double kTransmittanceError = 0.25;
   constexpr double kMeanTransmittanceError = 0.006;
+  // Deeper in, the depth itself (the light diffusing through the column takes it, lib/diffusion.glsl):
+  // measured 0.010 of itself on average for tau 5-100; 0.10 with knots to 3 only (the last
+  // segment extended).
+  constexpr double kMeanDeepError = 0.02;
   CloudSettings s = settings(0.6);
   const glm::dvec3 cam(0.0, 2.0, 0.0);
   std::vector<lut::gpu::CloudParticle> ps = buildParticles(s, cam);
@@ -957,23 +962,30 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
   ASSERT_GT(near.size(), 200u);
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> texelIndex(0, m.size - 1);
-  double worst = 0.0, sum = 0.0;
-  int n = 0, columns = 0;
+  double worst = 0.0, sum = 0.0, deepError = 0.0;
+  int n = 0, columns = 0, deep = 0;
   for (int i = 0; i < 400; ++i) {
     const int x = texelIndex(rng), y = texelIndex(rng);
     const glm::vec4 texel = m.texels[size_t(y) * size_t(m.size) + size_t(x)];
+    const glm::vec4 lower = m.texels[size_t(m.size + y) * size_t(m.size) + size_t(x)];
     if (texel.x == float(-sundepth::SUN_DEPTH_EMPTY)) continue;
     ++columns;
     const glm::dvec2 uv = texelCentre(m, x, y);
     const double total = bruteTau(near, m, toSun, uv, -1e6);
     EXPECT_NEAR(texel.w, total, kKnotTau * std::max(1.0, total)) << x << ", " << y;
-    for (int k = 0; k < 3; ++k)
+    for (int k = 0; k < sundepth::SUN_DEPTH_KNOTS; ++k)
       if (total >= sundepth::sunDepthKnotTau(k)) {
-        EXPECT_NEAR(bruteTau(near, m, toSun, uv, double(texel[k])), sundepth::sunDepthKnotTau(k), kKnotTau) << x << ", " << y << " knot " << k;
+        const double knot = sundepth::sunDepthKnot(glm::dvec4(texel), glm::dvec4(lower), k);
+        EXPECT_NEAR(bruteTau(near, m, toSun, uv, knot), sundepth::sunDepthKnotTau(k), kKnotTau * sundepth::sunDepthKnotTau(k))
+            << x << ", " << y << " knot " << k;
       }
     for (int j = 0; j < 100; ++j) {
       const double sv = double(texel.x) + 200.0 - j * 60.0;
-      const double exact = bruteTau(near, m, toSun, uv, sv), read = sundepth::sunDepthTau(glm::dvec4(texel), sv);
+      const double exact = bruteTau(near, m, toSun, uv, sv), read = sundepth::sunDepthTau(glm::dvec4(texel), glm::dvec4(lower), sv);
+      if (exact > 5.0 && exact < 100.0) {
+        deepError += std::abs(read - exact) / exact;
+        ++deep;
+      }
       const double err = std::abs(std::exp(-read) - std::exp(-exact));
       worst = std::max(worst, err);
       // The mean over the points where the sunlight is partly through (above a column's top and
@@ -986,10 +998,12 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
   }
   ASSERT_GT(columns, 100);
   ASSERT_GT(n, 1000);
-  std::printf("sun depth map: %d columns, worst transmittance error %.4f, mean %.5f over the %d points with tau 0.05-5\n", columns, worst,
-              sum / n, n);
+  ASSERT_GT(deep, 1000);
+  std::printf("sun depth map: %d columns, worst transmittance error %.4f, mean %.5f over the %d points with tau 0.05-5; "
+              "depth 5-100 off by %.3f of itself on average (%d points)\n", columns, worst, sum / n, n, deepError / deep, deep);
   EXPECT_LT(worst, kTransmittanceError);
   EXPECT_LT(sum / n, kMeanTransmittanceError);
+  EXPECT_LT(deepError / deep, kMeanDeepError);
 }
 
 namespace sundepthread {
@@ -999,7 +1013,7 @@ CUMULUS_SHADER_TYPES(double)
 const SunDepthMap* readMap = nullptr;
 bool readOutside = false;  // a fetch outside the map (the shader's imageLoad would read 0)
 Vec4 fetchSunDepth(IVec2 t) {
-  if (t.x < 0 || t.y < 0 || t.x >= readMap->size || t.y >= readMap->size) {
+  if (t.x < 0 || t.y < 0 || t.x >= readMap->size || t.y >= 2 * readMap->size) {
     readOutside = true;
     return Vec4(0.0);
   }
@@ -1011,16 +1025,19 @@ Vec4 fetchSunDepth(IVec2 t) {
 #include "lib/sun_depth.glsl"
 #undef SUN_DEPTH_HAS_MAP
 
-glm::dvec4 readAll(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
+SunDepthReading readWithOverlap(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readMap = &m;
   SunDepthFrame f;
   f.toSun = toSun;
   f.axisU = m.axisU;
   f.axisV = m.axisV;
   f.map = glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size));
-  return sunDepthRead(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
-                      glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
-                      double(p.centre_m.w) * kMeanChordDensity, point);
+  return sunDepthReadAll(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
+                         glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
+                         double(p.centre_m.w) * kMeanChordDensity, point);
+}
+glm::dvec4 readAll(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
+  return readWithOverlap(m, toSun, p, point).light;
 }
 // The direct sunlight as the shading takes it: the map's, or the per-particle value beyond it.
 double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point, double perParticle) {
@@ -1227,22 +1244,93 @@ TEST(SunDepthMap, AnotherParticleShadowsAPixelByItsChord) {
   }
 }
 
+// The other particles inside a particle's own chord along the sun (sunDepthReadAll's overlap):
+// at each of its grid nodes (where the shading reads it), a second particle overlapping its
+// sunward half is read as its extinction x the length of its chord inside the first's, within
+// kOverlap of the larger of that and 1 (the knots' linear reading across the chords' ends, and
+// the map's 32 m texels). A particle alone, or under a particle clear of it, overlaps nothing.
+// Measured: worst 0.16 of the depth (read 4.0 for 4.8), over the 4 nodes where the second
+// particle's chord inside is deeper than 1; 0.12 where the exact is 0 (a texel beside the node's
+// ray crosses the second particle).
+TEST(SunDepthMap, OverlapCountsTheOthersInsideAParticlesChord) {
+  using namespace sundepthread;
+  constexpr double kOverlap = 0.2;
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.8, -0.2));
+  const lut::gpu::CloudParticle own = tiltedParticle({0.0f, 1600.0f, -1000.0f}, 0.05f, -0.4f);
+  lut::gpu::CloudParticle other = tiltedParticle(glm::vec3(glm::dvec3(0.0, 1600.0, -1000.0) + toSun * 250.0), 0.04f, -1.0f);
+  other.axisX.w = other.axisY.w = other.axisZ.w = 280.0f;
+  lut::gpu::CloudParticle clear = other;
+  clear.centre_m = glm::vec4(glm::vec3(glm::dvec3(0.0, 1600.0, -1000.0) + toSun * 1500.0), 0.04f);
+  const glm::dvec3 c(glm::vec3(own.centre_m)), ax(glm::vec3(own.axisX)), ay(glm::vec3(own.axisY)), az(glm::vec3(own.axisZ));
+  const glm::dvec3 radii(own.axisX.w, own.axisY.w, own.axisZ.w);
+  // The exact overlap along the sun ray through `node` (where it leaves `own`): other's chord
+  // inside own's.
+  auto chordOf = [&](const lut::gpu::CloudParticle& p, glm::dvec3 origin, double& t0, double& t1) {
+    const glm::dvec3 pc(glm::vec3(p.centre_m)), px(glm::vec3(p.axisX)), py(glm::vec3(p.axisY)), pz(glm::vec3(p.axisZ));
+    const glm::dvec3 inv(1.0 / p.axisX.w, 1.0 / p.axisY.w, 1.0 / p.axisZ.w);
+    const CutSphereChord k = cutSphereChord(sunDepthAlongAxes(origin - pc, px, py, pz, inv), sunDepthAlongAxes(toSun, px, py, pz, inv),
+                                            double(p.extra.y));
+    t0 = k.t0;
+    t1 = k.t1;
+    return k.rho2 < 1.0 && !k.levelBelow && k.t1 > k.t0;
+  };
+  int overlapping = 0;
+  double worst = 0.0;
+  for (const int setup : {0, 1, 2}) {
+    std::vector<lut::gpu::CloudParticle> ps = {own};
+    if (setup == 1) ps.push_back(other);
+    if (setup == 2) ps.push_back(clear);
+    const SunDepthMap m = computeSunDepthMap(ps, toSun, {0.0, 2.0, 0.0}, 256, 32.0);
+    readOutside = false;
+    for (int j = 0; j < CLOUD_SUN_GRID; ++j)
+      for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
+        const glm::dvec3 node = sunGridNode(toSun, m.axisU, m.axisV, c, ax, ay, az, radii, double(own.extra.y), i, j);
+        double exact = 0.0, a0, a1, b0, b1;
+        if (setup == 1 && chordOf(own, node, a0, a1) && chordOf(other, node, b0, b1))
+          exact = double(other.centre_m.w) * kMeanChordDensity * std::max(std::min(a1, b1) - std::max(a0, b0), 0.0);
+        const double read = readWithOverlap(m, toSun, own, node).overlap;
+        if (exact > 1.0) ++overlapping;
+        worst = std::max(worst, std::abs(read - exact) / std::max(exact, 1.0));
+        EXPECT_NEAR(read, exact, kOverlap * std::max(exact, 1.0)) << "setup " << setup << " node " << i << ", " << j;
+      }
+    EXPECT_FALSE(readOutside);
+  }
+  std::printf("overlap: %d nodes overlapped, worst error %.3f of the depth\n", overlapping, worst);
+  EXPECT_GE(overlapping, 4);
+}
+
 // The same chords in any order give the same bytes (the map's bands and the particles' order
 // must not show in the render).
 TEST(SunDepthMap, KnotsDoNotDependOnTheChordsOrder) {
   std::vector<SunChord> chords = {{100.0, 400.0, 0.02}, {250.0, 900.0, 0.05}, {-300.0, 120.0, 0.01}, {250.0, 400.0, 0.03}, {950.0, 1000.0, 0.2}};
-  const glm::vec4 first = sunDepthKnots(chords);
+  const SunDepthTexel first = sunDepthKnots(chords);
   std::mt19937 rng(5);
   for (int i = 0; i < 20; ++i) {
     std::shuffle(chords.begin(), chords.end(), rng);
-    const glm::vec4 again = sunDepthKnots(chords);
+    const SunDepthTexel again = sunDepthKnots(chords);
     EXPECT_EQ(std::memcmp(&first, &again, sizeof first), 0);
   }
-  // Above the top nothing, then 0.2 per m from 1000 m down: tau 0.05 at 999.75 m, 1 at 995 m;
-  // the whole depth is 0.02 x 300 + 0.05 x 650 + 0.01 x 420 + 0.03 x 150 + 0.2 x 50 = 57.2.
-  EXPECT_NEAR(first.x, 999.75, 1e-3);
-  EXPECT_NEAR(first.y, 995.0, 1e-3);
-  EXPECT_NEAR(first.w, 57.2, 1e-4);
+  // Above the top nothing, then 0.2 per m from 1000 m down: tau 0.05 at 999.75 m, 1 at 995 m, 3
+  // at 985 m, 8 at 960 m, 10 at 950 m; clear to 900 m, then 0.05 per m: 20 at 700 m, 35 at 400 m;
+  // 0.1 per m: 50 at 250 m. The whole depth is 0.02 x 300 + 0.05 x 650 + 0.01 x 420 + 0.03 x 150 +
+  // 0.2 x 50 = 57.2, the bottom at -300 m.
+  const double knots[] = {999.75, 995.0, 985.0, 960.0, 700.0, 250.0};
+  for (int k = 0; k < sundepth::SUN_DEPTH_KNOTS; ++k)
+    EXPECT_NEAR(sundepth::sunDepthKnot(glm::dvec4(first.upper), glm::dvec4(first.lower), k), knots[k], 1e-3) << "knot " << k;
+  EXPECT_NEAR(first.upper.w, 57.2, 1e-4);
+  EXPECT_NEAR(first.lower.w, -300.0, 1e-4);
+  // Read: exact between knots with no chord ending between (970 m: 6), the whole depth at the
+  // bottom and below it, and growing on the way (linear between knots across the clear gap and
+  // the chords' ends, not exact there).
+  EXPECT_NEAR(sundepth::sunDepthTau(glm::dvec4(first.upper), glm::dvec4(first.lower), 970.0), 6.0, 1e-3);
+  double previous = 0.0;
+  for (double sv = 1100.0; sv > -400.0; sv -= 10.0) {
+    const double tau = sundepth::sunDepthTau(glm::dvec4(first.upper), glm::dvec4(first.lower), sv);
+    EXPECT_GE(tau, previous) << sv;
+    previous = tau;
+  }
+  EXPECT_NEAR(sundepth::sunDepthTau(glm::dvec4(first.upper), glm::dvec4(first.lower), -300.0), 57.2, 1e-3);
+  EXPECT_NEAR(sundepth::sunDepthTau(glm::dvec4(first.upper), glm::dvec4(first.lower), -1000.0), 57.2, 1e-3);
 }
 
 namespace proxy {

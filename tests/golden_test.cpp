@@ -20,6 +20,9 @@
 #include "image/exr.hpp"
 #include "image/metrics.hpp"
 #include "lut/cloud_lut_gpu.hpp"
+#include "clouds/field.hpp"
+#include "clouds/reference.hpp"
+#include "lut/cloud_luts.hpp"
 
 namespace cumulus {
 namespace {
@@ -448,8 +451,10 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
 // column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
 // they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
-// be at least kEdgesOverBases times the darkest 10 %. Measured 3.69; 3.51 with the shader's exit
-// factor set to 1, so the bound sits between them and a shader that drops column.w fails here.
+// be at least kEdgesOverBases times the darkest 10 %. Measured 5.41; 3.63 with the shader's exit
+// factor set to 1, so the bound sits between them and a shader that drops column.w fails here
+// (7.77 without the diffusion; 3.69 before the sun depth map counted the particles overlapping a
+// particle, whose bodies were then lit through them, 3.51 of that without the exit factor).
 // (4.18 with the light diffusing through the cloud taking the walk's columns, per particle, whose
 // bases were darker and patchy; 2.40 while the direct sunlight was one value per particle,
 // before the sun depth map lit the sunlit sides per pixel; 2.77 while the outline's eroded rim kept its
@@ -458,7 +463,7 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // LightOcclusion.StoresTheExitFactorOfEachParticle and Diffusion.ObliqueSlabMatchesMonteCarlo
 // check the factor on the CPU.
 TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
-  constexpr double kEdgesOverBases = 3.6;
+  constexpr double kEdgesOverBases = 4.5;
   RenderRequest req = loadScene("default");
   const image::FloatImage img = render(req);
   RenderRequest clear = req;
@@ -480,7 +485,9 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
-// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.75; 2.14 while the
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.37 (3.75 before the
+// sun depth map counted the particles overlapping a particle, which lit the far clouds' bodies
+// more; 2.47 without the exit factor, 5.37 without the diffusion); 2.14 while the
 // direct sunlight was one value per particle (5bef148), from its centre, which at this sun
 // lies 45-110 optical depths deep in most clouds (the per-pixel sun depth map,
 // shaders/lib/sun_depth.glsl, reaches the sunlit sides).
@@ -520,8 +527,9 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // sun's 35 degrees reflects ~0.8 of what reaches a unit of its area, Diffusion.Oblique...), the
   // ground (albedo 0.3) gets the same per unit area: seen from above through the haze, the
   // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
-  // the median of the same pixels with no clouds. Measured 2.34; without the light diffusing
-  // through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
+  // the median of the same pixels with no clouds. Measured 2.44 (1.49 without the diffusion, 3.59
+  // without the exit factor). Before the sun depth map counted the particles overlapping a
+  // particle: 2.34; without the light diffusing through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
   // centre) rather than the sun depth map (through the pixel's point) 1.91, so the bound sits above
   // both; with the diffuse light taken per unit area across the beam instead of the cloud's (no
   // slabExitFactor) 3.19, which this does not catch (WideCloudsHaveDarkerBasesThanSunlitEdges
@@ -547,6 +555,78 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   const double tops = lum[lum.size() - 1 - lum.size() / 20], median = ground[ground.size() / 2];
   std::printf("seen from above: tops %.3f, the ground without clouds %.3f, ratio %.2f\n", tops, median, tops / median);
   EXPECT_GT(tops, kTopsOverGround * median) << "tops " << tops << ", ground " << median;
+}
+
+// The light as a whole against the Monte Carlo reference of the same particles
+// (clouds/reference.hpp, cumulus reference): both lit by the sun alone in a vacuum (the air's
+// densities and the ground's albedo 0), luminance over the pixels the reference has cloud in,
+// each image smoothed over 3 x 3 pixels (the particles are drawn at half resolution, the outline's
+// billows are the shading's alone). Two measures per scene: the correlation of the two, and the
+// render's mean over the reference's in the reference's darkest quarter of cloud pixels (the
+// bodies the sun does not reach). Measured at 160 x 90, 32 samples per pixel: back-lit
+// correlation 0.646, darkest quarter 2.35 x; default 0.754, 2.78 x. Before the sun depth map
+// counted the neighbours overlapping a particle (and read the depth past tau 3 only as the last
+// segment's extension, d1494dc): back-lit 0.606 and 3.70 x, default 0.634 and 5.41 x. The bounds
+// sit between. What is left: the darkest quarter still gets the light diffusing through a slab
+// (lib/diffusion.glsl), which falls with depth as 1 / (1 + a tau) where the finite clouds'
+// reference falls faster, and the rims are dimmer (README, "Checking the light").
+TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
+  struct Bound {
+    const char* scene;
+    double minCorrelation, maxDarkRatio;
+  };
+  const lut::DensityVolume volume = lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
+  for (const Bound b : {Bound{"clouds_backlit", 0.625, 3.0}, Bound{"default", 0.69, 4.0}}) {
+    RenderRequest req = loadScene(b.scene);
+    req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
+    req.atmosphere.groundAlbedo = 0.0;
+    const image::FloatImage img = render(req);
+    ASSERT_FALSE(img.empty());
+    clouds::FieldReferenceSettings settings;
+    settings.samplesPerPixel = 32;
+    settings.density = &volume;
+    auto traced = Renderer::cloudReference(req, settings);
+    ASSERT_TRUE(traced.ok()) << traced.error().message;
+    const clouds::FieldReferenceImage& ref = traced.value();
+    // Luminance per unit irradiance (the render's sunlight is the solar irradiance's), smoothed.
+    const double sunLuminance = luminance(glm::dvec3(atmosphere::kSolarIrradiance[0], atmosphere::kSolarIrradiance[1],
+                                                     atmosphere::kSolarIrradiance[2]));
+    std::vector<double> rendered(size_t(kWidth) * kHeight), reference(rendered.size());
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) {
+        double r = 0.0, m = 0.0;
+        int n = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = std::clamp(x + dx, 0, kWidth - 1), yy = std::clamp(y + dy, 0, kHeight - 1);
+            const double l = luminance(at(img, xx, yy));
+            r += l < 50.0 * sunLuminance ? l / sunLuminance : 0.0;  // not the sun's disc
+            const size_t i = size_t(yy) * kWidth + size_t(xx);
+            m += double(ref.single[i]) + double(ref.multiple[i]);
+            ++n;
+          }
+        rendered[size_t(y) * kWidth + x] = r / n;
+        reference[size_t(y) * kWidth + x] = m / n;
+      }
+    const double brightest = *std::max_element(reference.begin(), reference.end());
+    std::vector<std::pair<double, double>> cloud;  // (reference, render)
+    for (size_t i = 0; i < reference.size(); ++i)
+      if (reference[i] > 0.004 * brightest) cloud.push_back({reference[i], rendered[i]});
+    ASSERT_GT(cloud.size(), size_t(kWidth * kHeight / 20)) << b.scene;
+    double sr = 0, sm = 0, srr = 0, smm = 0, srm = 0;
+    for (auto [r, m] : cloud) {
+      sr += r, sm += m, srr += r * r, smm += m * m, srm += r * m;
+    }
+    const double n = double(cloud.size());
+    const double correlation = (srm / n - sr / n * sm / n) / std::sqrt((srr / n - sr / n * sr / n) * (smm / n - sm / n * sm / n));
+    std::sort(cloud.begin(), cloud.end());
+    double darkRef = 0.0, darkRender = 0.0;
+    for (size_t i = 0; i < cloud.size() / 4; ++i) darkRef += cloud[i].first, darkRender += cloud[i].second;
+    std::printf("%s against the reference: %zu cloud pixels, correlation %.3f, darkest quarter %.2f x the reference's\n", b.scene,
+                cloud.size(), correlation, darkRender / darkRef);
+    EXPECT_GT(correlation, b.minCorrelation) << b.scene;
+    EXPECT_LT(darkRender / darkRef, b.maxDarkRatio) << b.scene;
+  }
 }
 
 TEST(GoldenClouds, CumulusLayer) {

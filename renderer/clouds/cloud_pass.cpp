@@ -159,7 +159,7 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
   }
-  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4);
+  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * CLOUD_SUN_GRID_VALUES * sizeof(glm::vec4);
   if (!sunGridBuffer_.get() || sunGridBuffer_.size() < gridBytes) {
     sunGridBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, gridBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
@@ -195,9 +195,11 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   const uint32_t nd = sunDepth ? uint32_t(sunDepth->size) : 1u;
   if (!sunDepth_.get() || sunDepth_.extent().width != nd) {
     sunDepth_ = vk::Image();
-    CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+    // The texels' upper halves above, their lower halves below (shaders/lib/sun_depth.glsl).
+    CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, 2 * nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
-  const std::vector<glm::vec4> emptyDepth(1, glm::vec4(-1e30f, -1e30f, -1e30f, 0.0f));
+  const SunDepthTexel empty = sunDepthKnots({});
+  const std::vector<glm::vec4> emptyDepth{empty.upper, empty.lower};
   const std::vector<glm::vec4>& depthTexels = sunDepth ? sunDepth->texels : emptyDepth;
   CUMULUS_TRY(sunDepth_.upload(ctx_, depthTexels.data(), depthTexels.size() * sizeof(glm::vec4)));
   const vk::Extent3 shaftSize{std::max(1u, (outputSize.width + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE),

@@ -355,6 +355,7 @@ FieldReferenceImage renderFieldReference(const std::vector<lut::gpu::CloudPartic
     const int done = ++rowsDone;
     if (progress) progress(done);
   });
+  img.particles = grid.particles.size();
   img.paths = paths;
   img.truncatedPaths = truncated;
   img.scatterings = scatterings;

@@ -50,6 +50,7 @@ struct FieldReferenceImage {
   // Radiance towards the camera per unit solar irradiance, row-major: the first scattering of
   // sunlight (single) and every later one (multiple).
   std::vector<float> single, multiple;
+  size_t particles = 0;
   uint64_t paths = 0, truncatedPaths = 0, scatterings = 0;
 };
 

@@ -97,43 +97,50 @@ struct SunEvent {
 };
 
 // sunDepthKnots over chords [first, first + count), with a scratch vector for the events.
-glm::vec4 knotsOf(const SunChord* first, size_t count, std::vector<SunEvent>& events) {
+SunDepthTexel knotsOf(const SunChord* first, size_t count, std::vector<SunEvent>& events) {
   using sundepth::SUN_DEPTH_EMPTY;
+  using sundepth::SUN_DEPTH_KNOTS;
   using sundepth::sunDepthKnotTau;
-  glm::dvec4 knots(-SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, -SUN_DEPTH_EMPTY, 0.0);
-  if (count == 0) return glm::vec4(knots);
-  // Down from the sun: each chord's extinction starts at its high end and stops at its low end.
-  events.clear();
-  for (size_t i = 0; i < count; ++i) {
-    events.push_back({first[i].high, first[i].sigma});
-    events.push_back({first[i].low, -first[i].sigma});
+  double knots[SUN_DEPTH_KNOTS];
+  for (double& k : knots) k = -SUN_DEPTH_EMPTY;
+  double tau = 0.0, bottom = -SUN_DEPTH_EMPTY;
+  if (count > 0) {
+    // Down from the sun: each chord's extinction starts at its high end and stops at its low end.
+    events.clear();
+    for (size_t i = 0; i < count; ++i) {
+      events.push_back({first[i].high, first[i].sigma});
+      events.push_back({first[i].low, -first[i].sigma});
+    }
+    // Ties in s are equal events or cancel out in the sum's value either way; ordering by dSigma
+    // as well makes the sums the same bytes whatever order the chords came in.
+    std::sort(events.begin(), events.end(),
+              [](const SunEvent& a, const SunEvent& b) { return a.s != b.s ? a.s > b.s : a.dSigma > b.dSigma; });
+    double sigma = 0.0, s = events[0].s;
+    int k = 0;
+    for (const SunEvent& e : events) {
+      const double next = tau + sigma * (s - e.s);
+      for (; k < SUN_DEPTH_KNOTS && next >= sunDepthKnotTau(k); ++k) knots[k] = s - (sunDepthKnotTau(k) - tau) / sigma;
+      tau = next;
+      sigma = std::max(sigma + e.dSigma, 0.0);
+      s = e.s;
+    }
+    bottom = s;
+    // Knots the column does not reach: on the line through the last one reached and the bottom (a
+    // column under the top's depth keeps reading 0, at most SUN_DEPTH_TOP_TAU too little).
+    if (k > 0 && k < SUN_DEPTH_KNOTS) {
+      const double slope = (tau - sunDepthKnotTau(k - 1)) / std::max(knots[k - 1] - s, 1e-9);  // per metre
+      for (; k < SUN_DEPTH_KNOTS; ++k)
+        knots[k] = slope > 1e-12 ? knots[k - 1] - (sunDepthKnotTau(k) - sunDepthKnotTau(k - 1)) / slope : -SUN_DEPTH_EMPTY;
+    }
   }
-  // Ties in s are equal events or cancel out in the sum's value either way; ordering by dSigma
-  // as well makes the sums the same bytes whatever order the chords came in.
-  std::sort(events.begin(), events.end(),
-            [](const SunEvent& a, const SunEvent& b) { return a.s != b.s ? a.s > b.s : a.dSigma > b.dSigma; });
-  double tau = 0.0, sigma = 0.0, s = events[0].s;
-  int k = 0;
-  for (const SunEvent& e : events) {
-    const double next = tau + sigma * (s - e.s);
-    for (; k < 3 && next >= sunDepthKnotTau(k); ++k) knots[k] = s - (sunDepthKnotTau(k) - tau) / sigma;
-    tau = next;
-    sigma = std::max(sigma + e.dSigma, 0.0);
-    s = e.s;
-  }
-  knots[3] = tau;
-  // Knots the column does not reach: on the line through the last one reached and the bottom (a
-  // column under the top's depth keeps reading 0, at most SUN_DEPTH_TOP_TAU too little).
-  if (k > 0 && k < 3) {
-    const double slope = (tau - sunDepthKnotTau(k - 1)) / std::max(knots[k - 1] - s, 1e-9);  // per metre
-    for (; k < 3; ++k)
-      knots[k] = slope > 1e-12 ? knots[k - 1] - (sunDepthKnotTau(k) - sunDepthKnotTau(k - 1)) / slope : -SUN_DEPTH_EMPTY;
-  }
-  return glm::vec4(knots);
+  SunDepthTexel t;
+  t.upper = glm::vec4(float(knots[0]), float(knots[1]), float(knots[2]), float(tau));
+  t.lower = glm::vec4(float(knots[3]), float(knots[4]), float(knots[5]), float(bottom));
+  return t;
 }
 }  // namespace
 
-glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords) {
+SunDepthTexel sunDepthKnots(const std::vector<SunChord>& chords) {
   std::vector<SunEvent> events;
   return knotsOf(chords.data(), chords.size(), events);
 }
@@ -142,7 +149,12 @@ SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& parti
                                glm::dvec3 cam, int size, double texel_m) {
   SunDepthMap m;
   static_cast<LightSpaceGrid&>(m) = lightGrid(toSun, cam, size, texel_m);
-  m.texels.assign(size_t(size) * size_t(size), glm::vec4(glm::vec3(float(-sundepth::SUN_DEPTH_EMPTY)), 0.0f));
+  const size_t half = size_t(size) * size_t(size);
+  std::vector<SunEvent> scratch;
+  const SunDepthTexel empty = knotsOf(nullptr, 0, scratch);
+  m.texels.resize(2 * half);
+  std::fill(m.texels.begin(), m.texels.begin() + std::ptrdiff_t(half), empty.upper);
+  std::fill(m.texels.begin() + std::ptrdiff_t(half), m.texels.end(), empty.lower);
   // Two bands of rows, one per core, each texel's chords gathered in particle order.
   const int bands = 2;
   parallelFor(bands, [&](int band) {
@@ -169,7 +181,11 @@ SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& parti
     for (const Entry& e : entries) grouped[next[e.texel - first]++] = e.chord;
     std::vector<SunEvent> events;
     for (size_t t = 0; t < texels; ++t)
-      if (offsets[t] != offsets[t + 1]) m.texels[first + t] = knotsOf(grouped.data() + offsets[t], offsets[t + 1] - offsets[t], events);
+      if (offsets[t] != offsets[t + 1]) {
+        const SunDepthTexel k = knotsOf(grouped.data() + offsets[t], offsets[t + 1] - offsets[t], events);
+        m.texels[first + t] = k.upper;
+        m.texels[half + first + t] = k.lower;
+      }
   });
   return m;
 }

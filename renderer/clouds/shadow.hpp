@@ -36,8 +36,14 @@ void lightSpaceAxes(glm::dvec3 toSun, glm::dvec3* axisU, glm::dvec3* axisV);
 
 // The sun depth map (shaders/lib/sun_depth.glsl): per light-space texel, where along the sun ray
 // through its centre the optical depth of the particles from the sun down reaches each knot.
+// One texel's two halves: (s_0, s_1, s_2, whole depth) and (s_3, s_4, s_5, the column's bottom),
+// coordinates along toSun, camera-relative metres.
+struct SunDepthTexel {
+  glm::vec4 upper, lower;
+};
 struct SunDepthMap : LightSpaceGrid {
-  std::vector<glm::vec4> texels;  // knots s_0..s_2 (coordinates along toSun, camera-relative metres), whole depth
+  // size x 2 size, row-major: the upper halves of the rows, then the lower halves.
+  std::vector<glm::vec4> texels;
 };
 
 // Like computeSunShadowMap (the same snapping); the particles' optical depth is their extinction
@@ -47,10 +53,10 @@ SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& parti
                                glm::dvec3 cameraPosition_m, int size, double texel_m);
 
 // The knots of one column from its chords (entry and exit coordinates along the sun, extinction),
-// in any order; knots at -SUN_DEPTH_EMPTY and depth 0 without chords.
+// in any order; knots and bottom at -SUN_DEPTH_EMPTY and depth 0 without chords.
 struct SunChord {
   double low, high, sigma;
 };
-glm::vec4 sunDepthKnots(const std::vector<SunChord>& chords);
+SunDepthTexel sunDepthKnots(const std::vector<SunChord>& chords);
 
 }  // namespace cumulus::clouds

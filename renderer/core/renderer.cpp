@@ -77,6 +77,28 @@ atmosphere::gpu::SkyFrameParams Renderer::frameParams(const RenderRequest& reque
   return f;
 }
 
+Result<clouds::FieldReferenceImage> Renderer::cloudReference(const RenderRequest& request, const clouds::FieldReferenceSettings& settings,
+                                                             const std::function<void(int rowsDone)>& progress) {
+  if (request.camera.kind != "perspective")
+    return makeError(ErrorKind::InvalidArgument,
+                     "camera.kind: the reference renders perspective cameras only, got '" + request.camera.kind + "'");
+  CUMULUS_ASSIGN(const clouds::CloudSettings cs, cloudSettings(request));
+  // The field would still spawn faint particles at coverage 0.
+  const auto particles =
+      request.clouds.coverage > 0.0 ? clouds::buildParticles(cs, request.camera.position_m) : std::vector<lut::gpu::CloudParticle>{};
+  const View view = perspectiveView(request);
+  clouds::FieldReferenceView rv;
+  rv.forward = view.basis.forward;
+  rv.right = view.basis.right;
+  rv.up = view.basis.up;
+  rv.tanHalfX = view.tanHalfX;
+  rv.tanHalfY = view.tanHalfY;
+  rv.width = view.width;
+  rv.height = view.height;
+  return clouds::renderFieldReference(particles, directionFromAzimuthElevation(request.sun.azimuth_deg, request.sun.elevation_deg), rv,
+                                      settings, progress);
+}
+
 Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
   clouds::CloudSettings c;
   c.coverage = r.clouds.coverage;

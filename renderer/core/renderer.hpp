@@ -14,6 +14,7 @@
 #include "image/image.hpp"
 #include "clouds/cloud_pass.hpp"
 #include "clouds/field.hpp"
+#include "clouds/reference.hpp"
 #include "clouds/shadow.hpp"
 #include "lut/cloud_lut_gpu.hpp"
 #include "lut/cloud_luts.hpp"
@@ -99,6 +100,10 @@ class Renderer {
   static glm::mat4 clipFromView(const RenderRequest& request) { return clipFromView(perspectiveView(request)); }
   // The cloud field settings of a request.
   static Result<clouds::CloudSettings> cloudSettings(const RenderRequest& request);
+  // The Monte Carlo reference of the request's clouds (clouds/reference.hpp) for its perspective
+  // camera and sun: the frame's particles (none at coverage 0, the clear sky, as in a render).
+  static Result<clouds::FieldReferenceImage> cloudReference(const RenderRequest& request, const clouds::FieldReferenceSettings& settings,
+                                                            const std::function<void(int rowsDone)>& progress = {});
 
  private:
   Renderer() = default;

@@ -754,8 +754,6 @@ int cmdReference(const Options& o) {
   if (o.positional.size() > 1) return usageError("reference takes at most one scene file");
   auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
   if (!request) return fail(request.error());
-  if (request->camera.kind != "perspective")
-    return usageError("reference renders perspective cameras only (camera.kind is '" + request->camera.kind + "')");
   int spp = 16;
   if (auto err = integerOption(o, "--spp", 1, 65536, spp)) return usageError(*err);
   if (auto v = o.get("--size")) {
@@ -766,36 +764,23 @@ int cmdReference(const Options& o) {
     request->output.width = w;
     request->output.height = h;
   }
-  auto cs = Renderer::cloudSettings(*request);
-  if (!cs) return fail(cs.error());
   const std::string base = o.get("--output").value_or("cumulus-reference");
-  // Coverage 0 is the clear sky, as in the renderer (the field would still spawn faint particles).
-  const auto particles = request->clouds.coverage > 0.0 ? clouds::buildParticles(*cs, request->camera.position_m)
-                                                        : std::vector<lut::gpu::CloudParticle>{};
-  const View view = Renderer::perspectiveView(*request);
-  clouds::FieldReferenceView rv;
-  rv.forward = view.basis.forward;
-  rv.right = view.basis.right;
-  rv.up = view.basis.up;
-  rv.tanHalfX = view.tanHalfX;
-  rv.tanHalfY = view.tanHalfY;
-  rv.width = view.width;
-  rv.height = view.height;
   clouds::FieldReferenceSettings settings;
   settings.samplesPerPixel = spp;
   const bool homogeneous = o.has("--homogeneous");
   const lut::DensityVolume volume = homogeneous ? lut::DensityVolume{} : lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
   if (!homogeneous) settings.density = &volume;
-  const glm::dvec3 toSun = directionFromAzimuthElevation(request->sun.azimuth_deg, request->sun.elevation_deg);
   const bool progress = !o.has("--quiet") && isatty(STDERR_FILENO);
   const auto start = std::chrono::steady_clock::now();
-  const auto img = clouds::renderFieldReference(particles, toSun, rv, settings, [&](int rows) {
-    if (progress) std::fprintf(stderr, "\rcumulus: reference %3d %%", int(100.0 * rows / rv.height));
+  auto reference = Renderer::cloudReference(*request, settings, [&](int rows) {
+    if (progress) std::fprintf(stderr, "\rcumulus: reference %3d %%", int(100.0 * rows / request->output.height));
   });
+  if (!reference) return fail(reference.error());
+  const clouds::FieldReferenceImage& img = reference.value();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (progress) std::fprintf(stderr, "\n");
   if (!o.has("--quiet"))
-    std::fprintf(stderr, "cumulus: %zu particles, %llu paths (%.1f scatterings each, %llu cut short) in %.1f s\n", particles.size(),
+    std::fprintf(stderr, "cumulus: %zu particles, %llu paths (%.1f scatterings each, %llu cut short) in %.1f s\n", img.particles,
                  (unsigned long long)img.paths, img.paths ? double(img.scatterings) / double(img.paths) : 0.0,
                  (unsigned long long)img.truncatedPaths, seconds);
   // Radiance: per unit irradiance times the sun's, per channel (the renderer's sunlight above the air).

@@ -66,39 +66,51 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
   return r;
 }
 
-// The sun depth map's reading (lib/sun_depth.glsl, sunDepthRead) for a point of particle p.
-Vec4 sunDepthRead(CloudParticle p, Vec3 point) {
+// The sun depth map's reading (lib/sun_depth.glsl, sunDepthReadAll) for a point of particle p.
+SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
   SunDepthFrame f;
   f.toSun = cloudFrame.toSun.xyz;
   f.axisU = cloudFrame.shadowAxisU.xyz;
   f.axisV = cloudFrame.shadowAxisV.xyz;
   f.map = cloudFrame.sunDepth;
-  return sunDepthRead(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w), p.extra.y,
-                      p.centre_m.w * cloudFrame.diffusion.y, point);
+  return sunDepthReadAll(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w), p.extra.y,
+                         p.centre_m.w * cloudFrame.diffusion.y, point);
 }
+
+// A particle's nodes in the grid buffer: CLOUD_SUN_GRID^2 readings' light, then as many overlaps.
+const uint SUN_GRID_NODES = uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID);
 
 #ifdef CLOUD_SUN_GRID_WRITER
 // Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
 // frame by clouds/light.comp.
 void writeSunGrid(uint index, CloudParticle p) {
   Vec3 radii = Vec3(p.axisX.w, p.axisY.w, p.axisZ.w);
+  uint first = index * SUN_GRID_NODES * uint(CLOUD_SUN_GRID_VALUES);
   for (int j = 0; j < CLOUD_SUN_GRID; ++j)
     for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
       Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
                               p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
-      sunGrid[index * uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + uint(j * CLOUD_SUN_GRID + i)] = sunDepthRead(p, node);
+      SunDepthReading r = sunDepthRead(p, node);
+      uint at = first + uint(j * CLOUD_SUN_GRID + i);
+      sunGrid[at] = r.light;
+      sunGrid[at + SUN_GRID_NODES] = Vec4(r.overlap, 0.0, 0.0, 0.0);
     }
 }
 
 #else
-// The grid's reading (sunDepthRead's four values) at a camera-relative point of particle p:
-// the four nodes around it, interpolated bilinearly.
-Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
+// The grid's reading at a camera-relative point of particle p: the four nodes around it,
+// interpolated bilinearly.
+SunDepthReading sunGridRead(CloudParticle p, uint index, Vec3 point) {
   Vec2 extent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
                               Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
   Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
   IVec2 cell = sunGridCell(g);
-  uint at = index * uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + uint(cell.y * CLOUD_SUN_GRID + cell.x);
-  return sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + uint(CLOUD_SUN_GRID)], sunGrid[at + uint(CLOUD_SUN_GRID) + 1u], g);
+  uint at = index * SUN_GRID_NODES * uint(CLOUD_SUN_GRID_VALUES) + uint(cell.y * CLOUD_SUN_GRID + cell.x);
+  uint up = uint(CLOUD_SUN_GRID);
+  SunDepthReading r;
+  r.light = sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + up], sunGrid[at + up + 1u], g);
+  uint o = at + SUN_GRID_NODES;
+  r.overlap = sunGridInterpolate(sunGrid[o], sunGrid[o + 1u], sunGrid[o + up], sunGrid[o + up + 1u], g).x;
+  return r;
 }
 #endif

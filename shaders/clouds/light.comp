@@ -72,7 +72,7 @@ void main() {
   Vec3 sunQ = toParticleUnits(p, cloudFrame.toSun.xyz);
   Real toSurface_m = 1.0 / length(sunQ);
   if (sunQ.y < -1e-12) toSurface_m = min(toSurface_m, p.extra.y / sunQ.y);
-  Vec4 atSurface = sunDepthRead(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m);
+  Vec4 atSurface = sunDepthRead(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m).light;
   // And the other particles' depths there for the light diffusing through the cloud, so that an
   // outline's direct light and its slab come from the same place (the slab from the walk, deeper
   // at the centre, with the surface's direct light would clamp the diffuse light away).

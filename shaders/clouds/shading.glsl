@@ -139,7 +139,19 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // Towards the outline both go to the sunlit surface's, like the direct light.
     Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
     if (pixelShare > 0.0) {
-      Vec3 here = sunDepthLight(sunGridRead(p, light.index, dir * tPoint), occlusion, p.extra.z, p.extra.w);
+      SunDepthReading reading = sunGridRead(p, light.index, dir * tPoint);
+      Vec3 here = sunDepthLight(reading.light, occlusion, p.extra.z, p.extra.w);
+      // The neighbours overlapping the particle shade the pixel's point over the part of the
+      // particle's chord along the sun between it and the exit (lib/sun_depth.glsl, overlap): in
+      // the direct light and as depth towards the sun rather than away from it. Without them the
+      // bodies of back-lit clouds, whose stacked particles overlap, were lit through their
+      // neighbours and reflected light back from the slab's side the sun had not reached (the
+      // darkest quarter of clouds_backlit 8.9 x the Monte Carlo reference's, 4.6 x with them).
+      // The outline keeps its sunlit surface's light, where the overlap between is 0: with the
+      // overlap along that surface's ray the rims of back-lit clouds read darker against the
+      // reference (cumulus reference; README, "Checking the light").
+      Real between = reading.overlap * reading.light.w * selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6);
+      here = Vec3(here.x * exp(-between), here.y + between, max(here.z - between, 0.0));
       direct = mix(direct, here.x, pixelShare);
       othersToward = mix(othersToward, here.y, pixelShare);
       othersAway = mix(othersAway, here.z, pixelShare);

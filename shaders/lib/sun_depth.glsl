@@ -8,16 +8,22 @@
 // for the whole particle. Built on the CPU (renderer/clouds/shadow.cpp); shared by the GPU and
 // the CPU (see shared/prelude.h).
 //
-// tau(s) is stored as the places s_0, s_1, s_2 where it reaches sunDepthKnotTau(k) = 0.05, 1 and 3
-// (s_0 >= s_1 >= s_2), and the column's whole depth: read linearly between
-// them, the last segment extended below s_2, and never more than the whole. Through homogeneous
-// ellipsoids tau(s) is piecewise linear, exactly so between two knots when no chord starts or
-// ends between them: one particle's column is read exactly, above, inside and below it. Past
-// tau 3 the direct sunlight is under e^-3 = 5 % of the sun's and the extension reads it only
-// roughly. A column whose depth stays under a knot places the knots it does not reach on the line
-// through the last knot reached and the column's bottom, so that the depth is exact down to the
-// bottom and flat below it. A texel no particle crosses has its knots at -SUN_DEPTH_EMPTY and a
-// whole depth of 0.
+// tau(s) is stored as the places s_0 .. s_5 where it reaches sunDepthKnotTau(k) = 0.05, 1, 3, 8,
+// 20 and 50 (s_0 >= s_1 >= ...), the column's whole depth and its bottom (where its lowest chord
+// ends), in two texels: the upper (s_0, s_1, s_2, whole depth) in the map's first half of rows and
+// the lower (s_3, s_4, s_5, bottom) in the second (sunDepthTexels). It is read linearly between
+// the knots, from the last knot to the whole depth at the bottom, and never more than the whole.
+// Through homogeneous ellipsoids tau(s) is piecewise linear, exactly so between two knots when no
+// chord starts or ends between them: one particle's column is read exactly, above, inside and
+// below it. The deep knots are for the light diffusing through the cloud, which takes the depth
+// towards the sun and away from it at the pixel's point (lib/diffusion.glsl): with knots to 3 only,
+// the depth deeper in was the last segment's extension, under half of it in the bodies of back-lit
+// clouds, and the depth away from the sun (the whole less that) as much too deep, which let the
+// slab reflect light back towards the camera from the side the sun had not reached (the bodies
+// ~9 x too bright against the Monte Carlo reference, cumulus reference). A column whose depth stays
+// under a knot places the knots it does not reach on the line through the last knot reached and
+// the column's bottom, so that the depth is exact down to the bottom and flat below it. A texel no
+// particle crosses has its knots and bottom at -SUN_DEPTH_EMPTY and a whole depth of 0.
 const Real SUN_DEPTH_EMPTY = 1.0e30;
 // The column's top s_0 is where tau reaches this rather than where the first chord starts: the
 // grazing tip of a particle high above would otherwise start the reading there, and the air
@@ -25,19 +31,30 @@ const Real SUN_DEPTH_EMPTY = 1.0e30;
 // SunDepthMap.MatchesTheParticlesOpticalDepthOverACloudField). Above s_0 the reading is 0, at
 // most 5 % too much sunlight.
 const Real SUN_DEPTH_TOP_TAU = 0.05;
+const int SUN_DEPTH_KNOTS = 6;
 
-CUMULUS_FN Real sunDepthKnotTau(int k) { return k == 0 ? SUN_DEPTH_TOP_TAU : (k == 1 ? 1.0 : 3.0); }
+CUMULUS_FN Real sunDepthKnotTau(int k) {
+  return k == 0 ? SUN_DEPTH_TOP_TAU : (k == 1 ? 1.0 : (k == 2 ? 3.0 : (k == 3 ? 8.0 : (k == 4 ? 20.0 : 50.0))));
+}
 
-// tau at coordinate s of a texel (s_0, s_1, s_2, whole depth).
-CUMULUS_FN Real sunDepthTau(Vec4 texel, Real s) {
-  if (s >= texel.x) return 0.0;
-  Real tau;
-  if (s >= texel.y) {
-    tau = sunDepthKnotTau(0) + (sunDepthKnotTau(1) - sunDepthKnotTau(0)) * (texel.x - s) / max(texel.x - texel.y, 1e-6);
-  } else {
-    tau = sunDepthKnotTau(1) + (sunDepthKnotTau(2) - sunDepthKnotTau(1)) * (texel.y - s) / max(texel.y - texel.z, 1e-6);
+// Knot k's coordinate of a texel (upper, lower halves).
+CUMULUS_FN Real sunDepthKnot(Vec4 upper, Vec4 lower, int k) { return k < 3 ? upper[k] : lower[k - 3]; }
+
+// tau at coordinate s of a texel.
+CUMULUS_FN Real sunDepthTau(Vec4 upper, Vec4 lower, Real s) {
+  if (s >= upper.x) return 0.0;
+  Real high = upper.x;
+  Real tauHigh = sunDepthKnotTau(0);
+  for (int k = 1; k < SUN_DEPTH_KNOTS; ++k) {
+    Real low = sunDepthKnot(upper, lower, k);
+    if (s >= low) return min(tauHigh + (sunDepthKnotTau(k) - tauHigh) * (high - s) / max(high - low, 1e-6), upper.w);
+    high = low;
+    tauHigh = sunDepthKnotTau(k);
   }
-  return min(tau, texel.w);
+  // Below the last knot: on to the whole depth at the bottom (a column under the last knot's depth
+  // has placed it below its bottom, and s is below both).
+  if (lower.w >= high) return upper.w;
+  return min(tauHigh + (upper.w - tauHigh) * (high - s) / max(high - lower.w, 1e-6), upper.w);
 }
 
 // What the shading takes from a reading r (sunDepthRead, or the grid's interpolation of them):
@@ -123,7 +140,8 @@ CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 
   return mix(mix(n00, n10, f.x), mix(n01, n11, f.x), f.y);
 }
 
-// ---- reading the map at a point: the includer provides Vec4 fetchSunDepth(IVec2 texel) and
+// ---- reading the map at a point: the includer provides Vec4 fetchSunDepth(IVec2 texel), over
+// the whole map of size x 2 size texels (the upper halves in rows 0 .. size - 1, the lower below), and
 // defines SUN_DEPTH_HAS_MAP before including (clouds/light.comp reads the storage image, the CPU
 // tests a SunDepthMap).
 // An upper bound on tau at coordinate `at` of a texel's ray, from its knots below `at` and its
@@ -133,10 +151,12 @@ CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 
 // clear air, then the particle's top), the linear reading spans the gap and reads the top as
 // deep as the knot; the bound reads it as the cloud above (exactly, when the particle is the
 // lowest in the column: the whole depth less its own chord).
-CUMULUS_FN Real sunDepthBoundAbove(Vec4 texel, Real at, Real ownLow, Real ownHigh, Real ownSigma) {
-  Real bound = texel.w - ownSigma * max(min(at, ownHigh) - ownLow, 0.0);
-  if (texel.y < at) bound = min(bound, sunDepthKnotTau(1) - ownSigma * max(min(at, ownHigh) - max(texel.y, ownLow), 0.0));
-  if (texel.z < at) bound = min(bound, sunDepthKnotTau(2) - ownSigma * max(min(at, ownHigh) - max(texel.z, ownLow), 0.0));
+CUMULUS_FN Real sunDepthBoundAbove(Vec4 upper, Vec4 lower, Real at, Real ownLow, Real ownHigh, Real ownSigma) {
+  Real bound = upper.w - ownSigma * max(min(at, ownHigh) - ownLow, 0.0);
+  for (int k = 1; k < SUN_DEPTH_KNOTS; ++k) {
+    Real knot = sunDepthKnot(upper, lower, k);
+    if (knot < at) bound = min(bound, sunDepthKnotTau(k) - ownSigma * max(min(at, ownHigh) - max(knot, ownLow), 0.0));
+  }
   return max(bound, 0.0);
 }
 
@@ -158,8 +178,7 @@ struct SunDepthFrame {
 //      chord on its ray and no deeper than sunDepthBoundAbove allows, the transmittances
 //      interpolated bilinearly;
 //   y: their optical depth towards the sun from there (the same readings, interpolated in depth;
-//      past tau 3 only the knots' extension, capped by the bound: rough, but the light diffusing
-//      through the column, which takes it, changes slowly there). `point` is where a sun's ray
+//      past tau 50 the line to the whole depth at the bottom). `point` is where a sun's ray
 //      leaves the particle (a grid node's), so other particles overlapping the particle below
 //      it count in z, not in y;
 //   z: their whole column along the sun through there: each texel's whole depth less the
@@ -171,15 +190,27 @@ struct SunDepthFrame {
 // past its chord rather than subtracting the chord's depth keeps the knots' interpolation error
 // on a depth of 20 out (subtracted, it drew a line of shadow wherever another particle's surface
 // crossed). Needs lib/silhouette.glsl (cutSphereChord).
-CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut, Real ownSigma,
-                             Vec3 point) {
+// `overlap`: the other particles' optical depth inside the particle's own chord on the texels'
+// rays (the depth across the chord less the particle's own), interpolated in depth. In a cloud
+// the particles' stacked layers overlap by much of their size: between a pixel's point and where
+// its sun ray leaves the particle, these neighbours shade it as the particle's own medium does,
+// and the reading past the chord (y) leaves them out. The shading takes the part of it between its
+// point and the exit (clouds/shading.glsl).
+struct SunDepthReading {
+  Vec4 light;  // x, y, z, w above
+  Real overlap;
+};
+CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut,
+                                           Real ownSigma, Vec3 point) {
   Vec4 map = f.map;
-  Vec4 r = Vec4(1.0, 0.0, 0.0, 0.0);
-  if (map.w < 0.5) return r;
+  SunDepthReading reading;
+  reading.light = Vec4(1.0, 0.0, 0.0, 0.0);
+  reading.overlap = 0.0;
+  if (map.w < 0.5) return reading;
   Vec2 texel = (Vec2(dot(point, f.axisU), dot(point, f.axisV)) - Vec2(map.x, map.y)) / map.z - 0.5;  // in texel centres
   Real n = map.w;
   Real inside = smoothstep(0.0, 0.1 * n, min(min(texel.x, texel.y), min(n - 1.0 - texel.x, n - 1.0 - texel.y)));
-  if (inside <= 0.0) return r;
+  if (inside <= 0.0) return reading;
   Real s = dot(point, f.toSun);
   Vec2 base = floor(texel);
   Vec2 frac = texel - base;
@@ -192,27 +223,41 @@ CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axis
   Vec3 q0 = sunDepthAlongAxes(rel0, axisX, axisY, axisZ, inverseRadii);
   Vec3 stepU = sunDepthAlongAxes(f.axisU, axisX, axisY, axisZ, inverseRadii * map.z);
   Vec3 stepV = sunDepthAlongAxes(f.axisV, axisX, axisY, axisZ, inverseRadii * map.z);
-  r = Vec4(0.0, 0.0, 0.0, inside);
+  Vec4 r = Vec4(0.0, 0.0, 0.0, inside);
+  Real overlap = 0.0;
   for (int k = 0; k < 4; ++k) {
     Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
     Vec2 at = base + corner;
     CutSphereChord own = cutSphereChord(q0 + stepU * corner.x + stepV * corner.y, sunQ, cut);
     Vec4 texelDepth = fetchSunDepth(IVec2(at));
+    Vec4 texelDeep = fetchSunDepth(IVec2(at) + IVec2(0, int(n)));
     Real tau;
     Real ownChord_m = 0.0;
+    Real overlapHere = 0.0;
     if (own.rho2 < 1.0 && !own.levelBelow && own.t1 > own.t0) {
       Real past = s + max(own.t1, 0.0);
-      tau = min(sunDepthTau(texelDepth, past), sunDepthBoundAbove(texelDepth, past, s + own.t0, s + own.t1, ownSigma));
+      tau = min(sunDepthTau(texelDepth, texelDeep, past), sunDepthBoundAbove(texelDepth, texelDeep, past, s + own.t0, s + own.t1, ownSigma));
       ownChord_m = own.t1 - own.t0;
+      overlapHere = max(sunDepthTau(texelDepth, texelDeep, s + own.t0) - sunDepthTau(texelDepth, texelDeep, past) - ownSigma * (past - s - own.t0), 0.0);
     } else {
-      tau = sunDepthTau(texelDepth, s);
+      tau = sunDepthTau(texelDepth, texelDeep, s);
     }
     Vec2 w = mix(Vec2(1.0) - frac, frac, corner);
     Real weight = w.x * w.y;
     r.x += weight * exp(-tau);
     r.y += weight * tau;
     r.z += weight * max(texelDepth.w - ownSigma * ownChord_m, 0.0);
+    overlap += weight * overlapHere;
   }
-  return r;
+  reading.light = r;
+  reading.overlap = overlap;
+  return reading;
 }
+
+// The reading's light alone.
+CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut, Real ownSigma,
+                             Vec3 point) {
+  return sunDepthReadAll(f, centre, axisX, axisY, axisZ, radii, cut, ownSigma, point).light;
+}
+
 #endif
