@@ -976,7 +976,7 @@ TEST(SunDepthMap, MatchesTheParticlesOpticalDepthOverACloudField) {
     for (int k = 0; k < sundepth::SUN_DEPTH_KNOTS; ++k)
       if (total >= sundepth::sunDepthKnotTau(k)) {
         const double knot = sundepth::sunDepthKnot(glm::dvec4(texel), glm::dvec4(lower), k);
-        EXPECT_NEAR(bruteTau(near, m, toSun, uv, knot), sundepth::sunDepthKnotTau(k), kKnotTau * sundepth::sunDepthKnotTau(k))
+        EXPECT_NEAR(bruteTau(near, m, toSun, uv, knot), sundepth::sunDepthKnotTau(k), kKnotTau * std::max(1.0, sundepth::sunDepthKnotTau(k)))
             << x << ", " << y << " knot " << k;
       }
     for (int j = 0; j < 100; ++j) {

@@ -486,8 +486,9 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
 // width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.37 (3.75 before the
-// sun depth map counted the particles overlapping a particle, which lit the far clouds' bodies
-// more; 2.47 without the exit factor, 5.37 without the diffusion); 2.14 while the
+// sun depth map counted the particles overlapping a particle: the bodies near the sun, lit through
+// their neighbours, were brighter than the reference has them; 2.47 without the exit factor, 5.37
+// without the diffusion); 2.14 while the
 // direct sunlight was one value per particle (5bef148), from its centre, which at this sun
 // lies 45-110 optical depths deep in most clouds (the per-pixel sun depth map,
 // shaders/lib/sun_depth.glsl, reaches the sunlit sides).
@@ -563,20 +564,23 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
 // each image smoothed over 3 x 3 pixels (the particles are drawn at half resolution, the outline's
 // billows are the shading's alone). Two measures per scene: the correlation of the two, and the
 // render's mean over the reference's in the reference's darkest quarter of cloud pixels (the
-// bodies the sun does not reach). Measured at 160 x 90, 32 samples per pixel: back-lit
-// correlation 0.646, darkest quarter 2.35 x; default 0.754, 2.78 x. Before the sun depth map
-// counted the neighbours overlapping a particle (and read the depth past tau 3 only as the last
-// segment's extension, d1494dc): back-lit 0.606 and 3.70 x, default 0.634 and 5.41 x. The bounds
-// sit between. What is left: the darkest quarter still gets the light diffusing through a slab
+// bodies the sun does not reach), and the render's mean over the reference's, within kMeanBand
+// (correlation and the dark ratio would not see the whole frame darkened). Measured at 160 x 90,
+// 32 samples per pixel: back-lit correlation 0.676, darkest quarter 2.38 x, mean 0.69 x; default
+// 0.754, 2.95 x, 0.82 x. Before the sun depth map counted the neighbours overlapping a particle
+// (and read the depth past tau 3 only as the last segment's extension, d1494dc): back-lit 0.627,
+// 3.96 x, 0.96 x; default 0.638, 5.76 x, 1.18 x. The bounds sit between; the reference's noise
+// moves the back-lit correlation by ~0.03 from one seed to another, so its bound is a floor. What is left: the darkest quarter still gets the light diffusing through a slab
 // (lib/diffusion.glsl), which falls with depth as 1 / (1 + a tau) where the finite clouds'
 // reference falls faster, and the rims are dimmer (README, "Checking the light").
 TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
+  constexpr double kMeanBand[2] = {0.45, 1.6};
   struct Bound {
     const char* scene;
     double minCorrelation, maxDarkRatio;
   };
   const lut::DensityVolume volume = lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
-  for (const Bound b : {Bound{"clouds_backlit", 0.625, 3.0}, Bound{"default", 0.69, 4.0}}) {
+  for (const Bound b : {Bound{"clouds_backlit", 0.6, 3.2}, Bound{"default", 0.69, 4.3}}) {
     RenderRequest req = loadScene(b.scene);
     req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
     req.atmosphere.groundAlbedo = 0.0;
@@ -622,10 +626,13 @@ TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
     std::sort(cloud.begin(), cloud.end());
     double darkRef = 0.0, darkRender = 0.0;
     for (size_t i = 0; i < cloud.size() / 4; ++i) darkRef += cloud[i].first, darkRender += cloud[i].second;
-    std::printf("%s against the reference: %zu cloud pixels, correlation %.3f, darkest quarter %.2f x the reference's\n", b.scene,
-                cloud.size(), correlation, darkRender / darkRef);
+    std::printf("%s against the reference: %zu cloud pixels, correlation %.3f, darkest quarter %.2f x the reference's, all %.2f x\n",
+                b.scene, cloud.size(), correlation, darkRender / darkRef, sm / sr);
     EXPECT_GT(correlation, b.minCorrelation) << b.scene;
     EXPECT_LT(darkRender / darkRef, b.maxDarkRatio) << b.scene;
+    // Neither measure sees the whole frame too dark: the mean within a band around the reference's.
+    EXPECT_GT(sm / sr, kMeanBand[0]) << b.scene;
+    EXPECT_LT(sm / sr, kMeanBand[1]) << b.scene;
   }
 }
 

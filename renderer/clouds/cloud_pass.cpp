@@ -159,7 +159,7 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
   }
-  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * CLOUD_SUN_GRID_VALUES * sizeof(glm::vec4);
+  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4);
   if (!sunGridBuffer_.get() || sunGridBuffer_.size() < gridBytes) {
     sunGridBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, gridBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));

@@ -255,6 +255,13 @@ glm::dvec3 sampleHenyeyGreenstein(glm::dvec3 d, double g, double u1, double u2) 
   return glm::normalize(d * cosTheta + (t1 * std::cos(phi) + t2 * std::sin(phi)) * sinTheta);
 }
 
+// splitmix64's finaliser: a 64-bit mix (the seeds of the pixel samples' sequences).
+uint64_t mix64(uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 // splitmix64: a seeded sequence per pixel sample.
 struct Random {
   uint64_t state;
@@ -325,8 +332,10 @@ FieldReferenceImage renderFieldReference(const std::vector<lut::gpu::CloudPartic
       const size_t pixel = size_t(y) * size_t(view.width) + size_t(x);
       double single = 0.0, multiple = 0.0;
       for (int i = 0; i < s.samplesPerPixel; ++i) {
-        Random rng{s.seed * 0x632BE59BD9B4E019ull ^ (uint64_t(pixel) * 0x9E3779B97F4A7C15ull + uint64_t(i) * 0xD1B54A32D192ED03ull)};
-        rng.next();
+        // Each sample's start hashed from (seed, pixel, sample): combined linearly with the
+        // sequence's own increment, neighbouring pixels' sequences were the same one shifted by a
+        // draw for some seeds.
+        Random rng{mix64(mix64(mix64(s.seed + 0x9E3779B97F4A7C15ull) ^ uint64_t(pixel)) ^ uint64_t(i))};
         const double px = 2.0 * (x + rng.uniform()) / view.width - 1.0, py = 1.0 - 2.0 * (y + rng.uniform()) / view.height;
         glm::dvec3 d = glm::normalize(view.forward + view.right * (view.tanHalfX * px) + view.up * (view.tanHalfY * py));
         glm::dvec3 o(0.0);

@@ -9,10 +9,12 @@
 //
 // The phase functions are the renderer's: the first scattering of sunlight Henyey-Greenstein
 // with gSun, every later one with gGather (the reference particle's LUTs make the same split).
-// Each camera path is sampled by free flights through the exact piecewise-constant extinction
-// along its segments (the union of the ellipsoids' chords), and the sun is sampled at every
-// scattering (next-event estimation, the transmittance exact). Same inputs, same bytes: every
-// pixel's samples have their own seeded random sequence.
+// Each camera path is sampled by free flights through the piecewise-constant extinction of the
+// ellipsoids' chords along its segments (exact for the homogeneous medium; for the particle
+// density a bound, with the medium's share of it kept: delta tracking), and the sun is sampled at
+// every scattering (next-event estimation; its transmittance exact in the homogeneous medium, by
+// ratio tracking with Russian roulette in the density, unbiased). Same inputs, same bytes: every
+// pixel sample's random sequence starts from a hash of the seed, the pixel and the sample.
 #include <cstdint>
 #include <functional>
 #include <vector>

@@ -77,40 +77,39 @@ SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
                          p.centre_m.w * cloudFrame.diffusion.y, point);
 }
 
-// A particle's nodes in the grid buffer: CLOUD_SUN_GRID^2 readings' light, then as many overlaps.
+// A particle's nodes in the grid buffer.
 const uint SUN_GRID_NODES = uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID);
 
 #ifdef CLOUD_SUN_GRID_WRITER
 // Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
-// frame by clouds/light.comp.
+// frame by clouds/light.comp. Each node holds what the shading takes from its reading, already
+// mixed with the particle's own light-occlusion values where the map fades out (sunDepthLight):
+// (direct sunlight, the other particles' depth towards the sun, their whole column, their overlap
+// inside the particle's chord x the map's weight). One vec4 per node: the fragments' four loads
+// of two vec4s each cost ~20 ms of the particle pass at 1280 x 720.
 void writeSunGrid(uint index, CloudParticle p) {
   Vec3 radii = Vec3(p.axisX.w, p.axisY.w, p.axisZ.w);
-  uint first = index * SUN_GRID_NODES * uint(CLOUD_SUN_GRID_VALUES);
+  uint first = index * SUN_GRID_NODES;
   for (int j = 0; j < CLOUD_SUN_GRID; ++j)
     for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
       Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
                               p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
       SunDepthReading r = sunDepthRead(p, node);
-      uint at = first + uint(j * CLOUD_SUN_GRID + i);
-      sunGrid[at] = r.light;
-      sunGrid[at + SUN_GRID_NODES] = Vec4(r.overlap, 0.0, 0.0, 0.0);
+      Vec3 l = sunDepthLight(r.light, exp(-p.extra.z), p.extra.z, p.extra.w);
+      sunGrid[first + uint(j * CLOUD_SUN_GRID + i)] = Vec4(l.x, l.y, l.y + l.z, r.overlap * r.light.w);
     }
 }
 
 #else
-// The grid's reading at a camera-relative point of particle p: the four nodes around it,
-// interpolated bilinearly.
-SunDepthReading sunGridRead(CloudParticle p, uint index, Vec3 point) {
+// The grid's values (writeSunGrid) at a camera-relative point of particle p: the four nodes
+// around it, interpolated bilinearly.
+Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
   Vec2 extent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
                               Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
   Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
   IVec2 cell = sunGridCell(g);
-  uint at = index * SUN_GRID_NODES * uint(CLOUD_SUN_GRID_VALUES) + uint(cell.y * CLOUD_SUN_GRID + cell.x);
+  uint at = index * SUN_GRID_NODES + uint(cell.y * CLOUD_SUN_GRID + cell.x);
   uint up = uint(CLOUD_SUN_GRID);
-  SunDepthReading r;
-  r.light = sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + up], sunGrid[at + up + 1u], g);
-  uint o = at + SUN_GRID_NODES;
-  r.overlap = sunGridInterpolate(sunGrid[o], sunGrid[o + 1u], sunGrid[o + up], sunGrid[o + up + 1u], g).x;
-  return r;
+  return sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + up], sunGrid[at + up + 1u], g);
 }
 #endif

@@ -101,13 +101,12 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     Real opacity = 1.0 - exp(-f.tau);
     Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
     // Sunlight: the direct beam, shadowed by the occluders between the particle and the sun
-    // (occlusion), scattered once (LUT x phase, per pixel: forward-scattering rims and silver
+    // (direct, below), scattered once (LUT x phase, per pixel: forward-scattering rims and silver
     // linings) and many times inside the particle. The multiple-scattering LUT is used as its
     // mean over the particle's disc per unit opacity, times this pixel's opacity (heuristic):
     // per ray it is the pattern of an isolated sphere, dark in the middle where the particle
     // shadows itself, which on every particle of a cloud read as rings; in a cloud that
     // self-shadowing is the cloud's, and the diffusion term below carries it.
-    Real occlusion = light.sun.a;
     Real multiple = light.multiplePerOpacity * opacity;
     // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
     // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
@@ -139,19 +138,19 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // Towards the outline both go to the sunlit surface's, like the direct light.
     Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
     if (pixelShare > 0.0) {
-      SunDepthReading reading = sunGridRead(p, light.index, dir * tPoint);
-      Vec3 here = sunDepthLight(reading.light, occlusion, p.extra.z, p.extra.w);
+      Vec4 node = sunGridRead(p, light.index, dir * tPoint);
       // The neighbours overlapping the particle shade the pixel's point over the part of the
       // particle's chord along the sun between it and the exit (lib/sun_depth.glsl, overlap): in
       // the direct light and as depth towards the sun rather than away from it. Without them the
       // bodies of back-lit clouds, whose stacked particles overlap, were lit through their
       // neighbours and reflected light back from the slab's side the sun had not reached (the
-      // darkest quarter of clouds_backlit 8.9 x the Monte Carlo reference's, 4.6 x with them).
-      // The outline keeps its sunlit surface's light, where the overlap between is 0: with the
-      // overlap along that surface's ray the rims of back-lit clouds read darker against the
-      // reference (cumulus reference; README, "Checking the light").
-      Real between = reading.overlap * reading.light.w * selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6);
-      here = Vec3(here.x * exp(-between), here.y + between, max(here.z - between, 0.0));
+      // darkest quarter of clouds_backlit, at 320 x 180, 7.8 x the Monte Carlo reference's with the
+      // map's deep knots alone, 4.7 x with them; 9.2 x with neither). The outline keeps its sunlit
+      // surface's light, where the overlap between is 0: with the overlap along that surface's ray
+      // the rims of back-lit clouds read darker against the reference (cumulus reference; README,
+      // "Checking the light"). The overlap is weighted by the map's share (writeSunGrid).
+      Real between = node.w * selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6);
+      Vec3 here = Vec3(node.x * exp(-between), min(node.y + between, node.z), max(node.z - node.y - between, 0.0));
       direct = mix(direct, here.x, pixelShare);
       othersToward = mix(othersToward, here.y, pixelShare);
       othersAway = mix(othersAway, here.z, pixelShare);

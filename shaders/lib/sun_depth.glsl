@@ -11,16 +11,17 @@
 // tau(s) is stored as the places s_0 .. s_5 where it reaches sunDepthKnotTau(k) = 0.05, 1, 3, 8,
 // 20 and 50 (s_0 >= s_1 >= ...), the column's whole depth and its bottom (where its lowest chord
 // ends), in two texels: the upper (s_0, s_1, s_2, whole depth) in the map's first half of rows and
-// the lower (s_3, s_4, s_5, bottom) in the second (sunDepthTexels). It is read linearly between
+// the lower (s_3, s_4, s_5, bottom) in the second (SunDepthTexel, renderer/clouds/shadow.hpp). It is read linearly between
 // the knots, from the last knot to the whole depth at the bottom, and never more than the whole.
 // Through homogeneous ellipsoids tau(s) is piecewise linear, exactly so between two knots when no
 // chord starts or ends between them: one particle's column is read exactly, above, inside and
 // below it. The deep knots are for the light diffusing through the cloud, which takes the depth
 // towards the sun and away from it at the pixel's point (lib/diffusion.glsl): with knots to 3 only,
-// the depth deeper in was the last segment's extension, under half of it in the bodies of back-lit
-// clouds, and the depth away from the sun (the whole less that) as much too deep, which let the
-// slab reflect light back towards the camera from the side the sun had not reached (the bodies
-// ~9 x too bright against the Monte Carlo reference, cumulus reference). A column whose depth stays
+// the depth deeper in was the last segment's extension, 10 % off on average over a cloud field and
+// under half of it in the bodies of back-lit clouds, and the depth away from the sun (the whole
+// less that) as much too deep, which let the slab reflect light back towards the camera from the
+// side the sun had not reached (together with the overlap below, the bodies' excess over the
+// Monte Carlo reference, cumulus reference, halved). A column whose depth stays
 // under a knot places the knots it does not reach on the line through the last knot reached and
 // the column's bottom, so that the depth is exact down to the bottom and flat below it. A texel no
 // particle crosses has its knots and bottom at -SUN_DEPTH_EMPTY and a whole depth of 0.

@@ -16,9 +16,8 @@
 #define CLOUD_BINDING_DRAW 23                // storage + indirect buffer: VkDrawIndirectCommand of the particle draw
 #define CLOUD_CULL_GROUP 256                 // cull.comp's one workgroup
 #define CLOUD_BINDING_SUN_DEPTH 24           // storage image RGBA32F: the sun depth map (lib/sun_depth.glsl)
-#define CLOUD_BINDING_SUN_GRID 25            // storage buffer: CLOUD_SUN_GRID_VALUES vec4s per node, CLOUD_SUN_GRID^2 nodes per particle (light.comp)
+#define CLOUD_BINDING_SUN_GRID 25            // storage buffer: vec4 per node, CLOUD_SUN_GRID^2 per particle (light.comp)
 #define CLOUD_SUN_GRID 4                     // nodes per side of a particle's grid of sun depth readings
-#define CLOUD_SUN_GRID_VALUES 2              // per node: the reading's light, then (overlap, 0, 0, 0) (lib/sun_depth.glsl)
 // Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
 #define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau
 #define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance
