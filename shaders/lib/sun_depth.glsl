@@ -58,7 +58,7 @@ CUMULUS_FN Real sunDepthTau(Vec4 upper, Vec4 lower, Real s) {
   return min(tauHigh + (upper.w - tauHigh) * (high - s) / max(high - lower.w, 1e-6), upper.w);
 }
 
-// What the shading takes from a reading r (sunDepthRead, or the grid's interpolation of them):
+// What the shading takes from a reading r (the light of sunDepthReadAll; clouds/common.glsl stores it per grid node):
 // (direct sunlight, the other particles' depth towards the sun, away from it), the map's where
 // it holds the point (r.w) and otherwise the particle's own light-occlusion values.
 CUMULUS_FN Vec3 sunDepthLight(Vec4 r, Real perParticleDirect, Real perParticleToward, Real perParticleAway) {
@@ -253,12 +253,6 @@ CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 ax
   reading.light = r;
   reading.overlap = overlap;
   return reading;
-}
-
-// The reading's light alone.
-CUMULUS_FN Vec4 sunDepthRead(SunDepthFrame f, Vec3 centre, Vec3 axisX, Vec3 axisY, Vec3 axisZ, Vec3 radii, Real cut, Real ownSigma,
-                             Vec3 point) {
-  return sunDepthReadAll(f, centre, axisX, axisY, axisZ, radii, cut, ownSigma, point).light;
 }
 
 #endif
