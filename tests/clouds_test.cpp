@@ -1044,7 +1044,9 @@ double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticl
   return sunDepthLight(readAll(m, toSun, p, point), perParticle, 0.0, 0.0).x;
 }
 
-// The particle's grid of readings (clouds/common.glsl's writeSunGrid and sunGridRead, on the CPU).
+// The particle's grid of readings (clouds/common.glsl's writeSunGrid and sunGridRead, on the CPU): the raw readings'
+// interpolation, which is what the shader's nodes hold where the map holds the point (nearer its edge they also mix
+// in the walk's values, and they hold the overlap in w).
 glm::dvec4 gridRead(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   const glm::dvec3 c(glm::vec3(p.centre_m)), ax(glm::vec3(p.axisX)), ay(glm::vec3(p.axisY)), az(glm::vec3(p.axisZ));
   const glm::dvec3 radii(p.axisX.w, p.axisY.w, p.axisZ.w);
