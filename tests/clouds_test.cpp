@@ -1301,6 +1301,43 @@ TEST(SunDepthMap, OverlapCountsTheOthersInsideAParticlesChord) {
   EXPECT_GE(overlapping, 4);
 }
 
+// A grid node's value (sunGridNodeValue, what clouds/light.comp stores per node) and the light a
+// pixel takes from it (sunGridNodeLight): inside the map the reading's own light, its overlap's
+// share shading the direct light and moving from the depth away from the sun to the depth
+// towards it, within the whole column; beyond the map the particle's own light-occlusion values,
+// which the overlap does not touch; between, the mix.
+TEST(SunDepthMap, AGridNodeHoldsTheLightTheShadingTakes) {
+  using namespace sundepthread;
+  const double T = 0.4, toward = 3.0, whole = 10.0, overlap = 2.0;
+  const double ppDirect = 0.9, ppToward = 0.1, ppAway = 5.0;
+  // Inside the map.
+  const glm::dvec4 inside = sunGridNodeValue(glm::dvec4(T, toward, whole, 1.0), overlap, ppDirect, ppToward, ppAway);
+  EXPECT_NEAR(inside.x, T, 1e-12);
+  EXPECT_NEAR(inside.y, toward, 1e-12);
+  EXPECT_NEAR(inside.z, whole, 1e-12);
+  EXPECT_NEAR(inside.w, overlap, 1e-12);
+  for (double share : {0.0, 0.3, 1.0}) {
+    const glm::dvec3 l = sunGridNodeLight(inside, share);
+    EXPECT_NEAR(l.x, T * std::exp(-overlap * share), 1e-12) << share;
+    EXPECT_NEAR(l.y, toward + overlap * share, 1e-12) << share;
+    EXPECT_NEAR(l.y + l.z, whole, 1e-12) << share;  // the depth moves from away to towards
+  }
+  // Towards the sun never deeper than the whole column.
+  const glm::dvec3 deep = sunGridNodeLight(sunGridNodeValue(glm::dvec4(T, 9.5, whole, 1.0), overlap, ppDirect, ppToward, ppAway), 1.0);
+  EXPECT_NEAR(deep.y, whole, 1e-12);
+  EXPECT_NEAR(deep.z, 0.0, 1e-12);
+  // Beyond the map: the particle's own values, whatever the reading and its share.
+  const glm::dvec3 beyond = sunGridNodeLight(sunGridNodeValue(glm::dvec4(T, toward, whole, 0.0), overlap, ppDirect, ppToward, ppAway), 1.0);
+  EXPECT_NEAR(beyond.x, ppDirect, 1e-12);
+  EXPECT_NEAR(beyond.y, ppToward, 1e-12);
+  EXPECT_NEAR(beyond.z, ppAway, 1e-12);
+  // Half way: the mix, and half the overlap.
+  const glm::dvec4 half = sunGridNodeValue(glm::dvec4(T, toward, whole, 0.5), overlap, ppDirect, ppToward, ppAway);
+  EXPECT_NEAR(half.x, 0.5 * (T + ppDirect), 1e-12);
+  EXPECT_NEAR(half.z, 0.5 * (whole + ppToward + ppAway), 1e-12);
+  EXPECT_NEAR(half.w, 0.5 * overlap, 1e-12);
+}
+
 // The same chords in any order give the same bytes (the map's bands and the particles' order
 // must not show in the render).
 TEST(SunDepthMap, KnotsDoNotDependOnTheChordsOrder) {

@@ -82,11 +82,7 @@ const uint SUN_GRID_NODES = uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID);
 
 #ifdef CLOUD_SUN_GRID_WRITER
 // Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
-// frame by clouds/light.comp. Each node holds what the shading takes from its reading, already
-// mixed with the particle's own light-occlusion values where the map fades out (sunDepthLight):
-// (direct sunlight, the other particles' depth towards the sun, their whole column, their overlap
-// inside the particle's chord x the map's weight). One vec4 per node: the fragments' four loads
-// of two vec4s each cost ~20 ms of the particle pass at 1280 x 720.
+// frame by clouds/light.comp: each node's value as lib/sun_depth.glsl's sunGridNodeValue has it.
 void writeSunGrid(uint index, CloudParticle p) {
   Vec3 radii = Vec3(p.axisX.w, p.axisY.w, p.axisZ.w);
   uint first = index * SUN_GRID_NODES;
@@ -95,8 +91,7 @@ void writeSunGrid(uint index, CloudParticle p) {
       Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
                               p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
       SunDepthReading r = sunDepthRead(p, node);
-      Vec3 l = sunDepthLight(r.light, exp(-p.extra.z), p.extra.z, p.extra.w);
-      sunGrid[first + uint(j * CLOUD_SUN_GRID + i)] = Vec4(l.x, l.y, l.y + l.z, r.overlap * r.light.w);
+      sunGrid[first + uint(j * CLOUD_SUN_GRID + i)] = sunGridNodeValue(r.light, r.overlap, exp(-p.extra.z), p.extra.z, p.extra.w);
     }
 }
 

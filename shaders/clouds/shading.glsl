@@ -148,9 +148,8 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
       // map's deep knots alone, 4.7 x with them; 9.2 x with neither). The outline keeps its sunlit
       // surface's light, where the overlap between is 0: with the overlap along that surface's ray
       // the rims of back-lit clouds read darker against the reference (cumulus reference; README,
-      // "Checking the light"). The overlap is weighted by the map's share (writeSunGrid).
-      Real between = node.w * selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6);
-      Vec3 here = Vec3(node.x * exp(-between), min(node.y + between, node.z), max(node.z - node.y - between, 0.0));
+      // "Checking the light"). The overlap is weighted by the map's share (sunGridNodeValue).
+      Vec3 here = sunGridNodeLight(node, selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6));
       direct = mix(direct, here.x, pixelShare);
       othersToward = mix(othersToward, here.y, pixelShare);
       othersAway = mix(othersAway, here.z, pixelShare);

@@ -65,6 +65,25 @@ CUMULUS_FN Vec3 sunDepthLight(Vec4 r, Real perParticleDirect, Real perParticleTo
   return mix(Vec3(perParticleDirect, perParticleToward, perParticleAway), Vec3(r.x, min(r.y, r.z), max(r.z - r.y, 0.0)), r.w);
 }
 
+// What a particle's grid node holds (clouds/common.glsl, writeSunGrid): its reading taken as the
+// shading takes it (sunDepthLight, mixed with the particle's own light-occlusion values where the
+// map fades out), as (direct sunlight, the other particles' depth towards the sun, their whole
+// column, their overlap inside the particle's chord x the map's weight). One vec4 per node: the
+// fragments' four loads of two vec4s each cost ~20 ms of the particle pass at 1280 x 720.
+CUMULUS_FN Vec4 sunGridNodeValue(Vec4 light, Real overlap, Real perParticleDirect, Real perParticleToward, Real perParticleAway) {
+  Vec3 l = sunDepthLight(light, perParticleDirect, perParticleToward, perParticleAway);
+  return Vec4(l.x, l.y, l.y + l.z, overlap * light.w);
+}
+
+// The light at a pixel's point from the grid's interpolated node value: the overlap's share
+// `towardShare` (the part of the particle's chord along the sun between the point and the exit)
+// shades the direct light and counts towards the sun, within the whole column. Returns (direct
+// sunlight, the others' depth towards the sun, away from it), as sunDepthLight.
+CUMULUS_FN Vec3 sunGridNodeLight(Vec4 node, Real towardShare) {
+  Real between = node.w * towardShare;
+  return Vec3(node.x * exp(-between), min(node.y + between, node.z), max(node.z - node.y - between, 0.0));
+}
+
 // ---- a grid of readings per particle
 // The particle shading does not read the map per pixel: each particle reads it at a grid of
 // CLOUD_SUN_GRID x CLOUD_SUN_GRID nodes across its shadow (clouds/light.comp, once per frame),
