@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -66,6 +67,8 @@ commands:
                                compare with the scene rendered with atmosphere densities and
                                ground albedo 0 (see README)
       -o, --output BASE (cumulus-reference) --spp N (16) --size WxH (the scene's output size)
+      --sample-seed N (1)      the random sequences' seed (the weather's is the scene's): another
+                               seed, an independent estimate of the same image
       --homogeneous            particles as homogeneous ellipsoids (extinction x the mean chord
                                density, as the sun depth map takes them) instead of the
                                reference particle's density
@@ -102,7 +105,7 @@ struct Options {
 const std::vector<std::string> kValueOptions = {"--output", "--format", "--repeat", "--device", "--cache-dir", "--scene",
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
                                                "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set",
-                                               "--kind", "--frames", "--time-step", "--pass-timing", "--spp"};
+                                               "--kind", "--frames", "--time-step", "--pass-timing", "--spp", "--sample-seed"};
 const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components", "--homogeneous"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
@@ -752,8 +755,9 @@ int cmdReference(const Options& o) {
   if (o.positional.size() > 1) return usageError("reference takes at most one scene file");
   auto request = loadRequest(o.positional.empty() ? std::nullopt : std::optional<std::string>(o.positional[0]));
   if (!request) return fail(request.error());
-  int spp = 16;
+  int spp = 16, sampleSeed = 1;
   if (auto err = integerOption(o, "--spp", 1, 65536, spp)) return usageError(*err);
+  if (auto err = integerOption(o, "--sample-seed", 0, std::numeric_limits<int>::max(), sampleSeed)) return usageError(*err);
   if (auto v = o.get("--size")) {
     int w = 0, h = 0;
     char tail;
@@ -765,6 +769,7 @@ int cmdReference(const Options& o) {
   const std::string base = o.get("--output").value_or("cumulus-reference");
   clouds::FieldReferenceSettings settings;
   settings.samplesPerPixel = spp;
+  settings.seed = uint64_t(sampleSeed);
   const bool homogeneous = o.has("--homogeneous");
   const lut::DensityVolume volume = homogeneous ? lut::DensityVolume{} : lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
   if (!homogeneous) settings.density = &volume;
@@ -795,7 +800,7 @@ int cmdReference(const Options& o) {
   };
   std::ostringstream desc;
   desc << (homogeneous ? "homogeneous ellipsoids" : "reference particle density") << "; " << spp
-       << " samples per pixel; sun only, in a vacuum; phase Henyey-Greenstein g " << settings.gSun << " (first scattering of sunlight), "
+       << " samples per pixel (sample seed " << sampleSeed << "); sun only, in a vacuum; phase Henyey-Greenstein g " << settings.gSun << " (first scattering of sunlight), "
        << settings.gGather << " (later)";
   const image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:reference", desc.str()}};
   const image::FloatImage single = image(&img.single, nullptr), multiple = image(&img.multiple, nullptr);
