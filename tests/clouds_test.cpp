@@ -291,15 +291,16 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
   // light the cloud below sends back, both more than the particle alone would.
   const double g = kDiffusionAsymmetry;
   for (double selfToward : {0.0, 1.0, 8.0})
-    for (double selfAway : {0.0, 3.0}) {
-      const glm::dvec2 d = ref::cloudDiffuseFluxes(0.0, selfToward, selfAway, 0.0, 1.0, g);
-      EXPECT_NEAR(d.x, 0.0, 1e-12);
-      EXPECT_NEAR(d.y, 0.0, 1e-12);
-    }
+    for (double selfAway : {0.0, 3.0})
+      for (double leak : {1.0, 0.5, 0.0}) {
+        const glm::dvec2 d = ref::cloudDiffuseFluxes(0.0, selfToward, selfAway, 0.0, 1.0, leak, g);
+        EXPECT_NEAR(d.x, 0.0, 1e-12);
+        EXPECT_NEAR(d.y, 0.0, 1e-12);
+      }
   const double others = 30.0;
-  const glm::dvec2 under = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), g);
+  const glm::dvec2 under = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), 1.0, g);
   EXPECT_GT(under.x, 0.1) << "in the cloud's shadow, diffuse light still arrives";
-  const glm::dvec2 onTop = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, g);
+  const glm::dvec2 onTop = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, 1.0, g);
   EXPECT_GT(onTop.y, 0.5 * ref::diffuseFluxes(0.0, others, g).y);
   // Where more of the beam reaches the point than the column's depth lets through (the per-pixel
   // sunlight), the diffuse light away from the sun gives that much up: direct and diffuse
@@ -308,14 +309,81 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
   // through, the particle alone 0.264 at 0.3).
   const double slab = ref::diffuseFluxes(others + 2.0, 2.0, g).x + std::exp(-others - 2.0);
   for (double direct : {std::exp(-others), 0.01, 0.1, 0.3, 0.5, 1.0}) {
-    const glm::dvec2 lit = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, direct, g);
+    const glm::dvec2 lit = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, direct, 1.0, g);
     const double total = lit.x + ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0);
     EXPECT_NEAR(total, std::max(slab, ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0)), 1e-12) << direct;
   }
+  // What leaves through the cloud's sides on the way goes from the cloud's light, not the
+  // particle's own: half the leak, the slab's light less the particle's alone, or nothing.
+  const glm::dvec2 leaked = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), 0.5, g);
+  const glm::dvec2 slabUnder = ref::diffuseFluxes(others + 2.0, 2.0, g), alone = ref::diffuseFluxes(2.0, 2.0, g) * std::exp(-others);
+  EXPECT_NEAR(leaked.x, std::max(0.5 * slabUnder.x - alone.x, 0.0), 1e-12);
+  EXPECT_NEAR(leaked.y, std::max(0.5 * slabUnder.y - alone.y, 0.0), 1e-12);
   // A viewer looking towards the sun sees the stream that travels away from it, and the other way.
   const glm::dvec3 toSun(0.0, 1.0, 0.0);
   EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, toSun, toSun), 1.0 / 3.14159265358979323846, 1e-12);
   EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, -toSun, toSun), 0.0, 1e-12);
+}
+
+// The collisions per unit optical depth along x in a conservative strip 0 <= z <= tauVertical
+// (infinite in y, x >= 0, vacuum beyond) lit through its side x = 0 by a beam along +x, spread
+// evenly over its height, with a Henyey-Greenstein phase of asymmetry g: proportional to the
+// fluence. Bins of unit optical depth up to xMax (photons reaching it are stopped).
+std::vector<double> monteCarloStripCollisions(double tauVertical, double g, int photons, uint64_t seed, int xMax) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::vector<double> collisions(size_t(xMax), 0.0);
+  for (int n = 0; n < photons; ++n) {
+    glm::dvec3 p(0.0, 0.0, tauVertical * u01(rng)), d(1.0, 0.0, 0.0);
+    for (;;) {
+      p += d * -std::log(1.0 - u01(rng));
+      if (p.x < 0.0 || p.z < 0.0 || p.z > tauVertical || p.x >= double(xMax)) break;
+      collisions[size_t(p.x)] += 1.0;
+      const double x = u01(rng);
+      const double k = (1.0 - g * g) / (1.0 - g + 2.0 * g * x);
+      const double cosT = (1.0 + g * g - k * k) / (2.0 * g);
+      const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT)), phi = 2.0 * 3.14159265358979323846 * u01(rng);
+      // Deflect d by (cosT, phi) about itself.
+      const glm::dvec3 a = std::abs(d.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
+      const glm::dvec3 e1 = glm::normalize(glm::cross(d, a)), e2 = glm::cross(d, e1);
+      d = glm::normalize(d * cosT + (e1 * std::cos(phi) + e2 * std::sin(phi)) * sinT);
+    }
+  }
+  for (double& c : collisions) c /= photons;
+  return collisions;
+}
+
+TEST(Diffusion, LightLeavesAStripThroughItsTopAndBase) {
+  // The leak's rate (lateralLeakRate, without the fit DIFFUSION_LEAK that allows for the sun also
+  // entering the top) is the lowest diffusion mode's along a strip lit through its side: the
+  // fluence falls as exp(-pi (1 - g) x / ((1 - g) tauVertical + 2 x 0.7104)). Against a Monte
+  // Carlo of the strip (collisions per unit depth, 40000 photons), fitted from one strip depth in
+  // to four, where the higher modes (3 x the rate) have died away. Measured: 1.3 % and 3.6 %
+  // faster (optical depths 20 and 40); bounded at 8 % for the Monte Carlo's noise.
+  constexpr double kStripRateError = 0.08;
+  const double g = kDiffusionAsymmetry;
+  for (double tauVertical : {20.0, 40.0}) {
+    const double rate = ref::lateralLeakRate(0.0, tauVertical, g) / ref::DIFFUSION_LEAK;
+    const double w = 1.0 / rate;  // the fluence's e-folding depth along the strip
+    const int x0 = int(std::lround(w)), x1 = int(std::lround(4.0 * w));
+    // Stopping photons is an absorbing end, which steepens the fall within a depth or two of it.
+    const std::vector<double> c = monteCarloStripCollisions(tauVertical, g, 40000, 17, int(std::lround(7.0 * w)));
+    // A least-squares line through log(collisions) over [x0, x1].
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    const int n = x1 - x0 + 1;
+    for (int x = x0; x <= x1; ++x) {
+      ASSERT_GT(c[size_t(x)], 0.0) << tauVertical << " " << x;
+      const double y = std::log(c[size_t(x)]), xm = x + 0.5;
+      sx += xm; sy += y; sxx += xm * xm; sxy += xm * y;
+    }
+    const double measured = -(n * sxy - sx * sy) / (n * sxx - sx * sx);
+    std::printf("strip of optical depth %.0f: the fluence falls at %.4f per unit depth, the leak's rate %.4f (ratio %.3f)\n", tauVertical,
+                measured, rate, measured / rate);
+    EXPECT_NEAR(measured / rate, 1.0, kStripRateError) << tauVertical;
+  }
+  // The rate follows the sun's run along the layer, and is nothing for a sun overhead.
+  EXPECT_NEAR(ref::lateralLeakRate(0.6, 30.0, g), 0.8 * ref::lateralLeakRate(0.0, 30.0, g), 1e-12);
+  EXPECT_NEAR(ref::lateralLeakRate(1.0, 30.0, g), 0.0, 1e-12);
 }
 
 TEST(Diffusion, DiffuseLightThroughASlab) {

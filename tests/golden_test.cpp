@@ -451,9 +451,11 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
 // column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
 // they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
-// be at least kEdgesOverBases times the darkest 10 %. Measured 5.41; 3.63 with the shader's exit
-// factor set to 1, so the bound sits between them and a shader that drops column.w fails here
-// (7.77 without the diffusion; 3.69 before the sun depth map counted the particles overlapping a
+// be at least kEdgesOverBases times the darkest 10 %. Measured 6.07 (7.10 without the diffusion;
+// 6.06 with the shader's exit factor set to 1: since the diffusing light leaves through the
+// cloud's sides, the bases take little of it, and CloudTopsSeenFromAboveAreWhiteAgainstTheGround's
+// upper bound catches a shader that drops column.w). Before the lateral leak: 5.41, 3.63 with the
+// exit factor 1, 7.77 without the diffusion; 3.69 before the sun depth map counted the particles overlapping a
 // particle, whose bodies were then lit through them, 3.51 of that without the exit factor).
 // (4.18 with the light diffusing through the cloud taking the walk's columns, per particle, whose
 // bases were darker and patchy; 2.40 while the direct sunlight was one value per particle,
@@ -485,10 +487,11 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
-// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 3.37 (3.75 before the
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.92 (4.14 without the
+// exit factor, 5.89 without the diffusion; before the lateral leak 3.37, 3.75 before the
 // sun depth map counted the particles overlapping a particle: the bodies near the sun, lit through
 // their neighbours, were brighter than the reference has them; 2.47 without the exit factor, 5.37
-// without the diffusion); 2.14 while the
+// without the diffusion)); 2.14 while the
 // direct sunlight was one value per particle (5bef148), from its centre, which at this sun
 // lies 45-110 optical depths deep in most clouds (the per-pixel sun depth map,
 // shaders/lib/sun_depth.glsl, reaches the sunlit sides).
@@ -528,18 +531,20 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // sun's 35 degrees reflects ~0.8 of what reaches a unit of its area, Diffusion.Oblique...), the
   // ground (albedo 0.3) gets the same per unit area: seen from above through the haze, the
   // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
-  // the median of the same pixels with no clouds. Measured 2.44 (1.49 without the diffusion, 3.59
-  // without the exit factor). Before the sun depth map counted the particles overlapping a
+  // the median of the same pixels with no clouds, and at most kTopsOverGroundMax times: a thick
+  // top reflects ~0.8 of the light per unit area, the ground 0.3, ~2.7 x before the haze.
+  // Measured 2.30 (1.49 without the diffusion, 3.30 with the diffuse light per unit area across
+  // the beam, the exit factor 1). Before the lateral leak 2.44 (3.59 without the exit factor).
+  // Before the sun depth map counted the particles overlapping a
   // particle: 2.34; without the light diffusing through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
   // centre) rather than the sun depth map (through the pixel's point) 1.91, so the bound sits above
   // both; with the diffuse light taken per unit area across the beam instead of the cloud's (no
-  // slabExitFactor) 3.19, which this does not catch (WideCloudsHaveDarkerBasesThanSunlitEdges
-  // does). While the direct sunlight was one
+  // slabExitFactor) 3.19. While the direct sunlight was one
   // value per particle the tops' came mostly through the diffusion (2.24; 1.06 without it, 3.39
   // without the factor): a top particle's centre lies deep in its cloud, so the walk left it
   // little direct light, which the sun depth map now gives per pixel at the lit surface, and the
   // diffusion gives that part up (cloudDiffuseFluxes).
-  constexpr double kTopsOverGround = 2.12;
+  constexpr double kTopsOverGround = 2.12, kTopsOverGroundMax = 2.8;
   RenderRequest req = loadScene("clouds_above");
   const image::FloatImage img = render(req);
   ASSERT_FALSE(img.empty());
@@ -556,49 +561,59 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   const double tops = lum[lum.size() - 1 - lum.size() / 20], median = ground[ground.size() / 2];
   std::printf("seen from above: tops %.3f, the ground without clouds %.3f, ratio %.2f\n", tops, median, tops / median);
   EXPECT_GT(tops, kTopsOverGround * median) << "tops " << tops << ", ground " << median;
+  EXPECT_LT(tops, kTopsOverGroundMax * median) << "tops " << tops << ", ground " << median;
 }
 
 // The light as a whole against the Monte Carlo reference of the same particles
 // (clouds/reference.hpp, cumulus reference): both lit by the sun alone in a vacuum (the air's
 // densities and the ground's albedo 0), luminance over the pixels the reference has cloud in,
-// each image smoothed over 3 x 3 pixels (the particles are drawn at half resolution, the outline's
-// billows are the shading's alone). Two measures per scene: the correlation of the two, and the
-// render's mean over the reference's in the reference's darkest quarter of cloud pixels (the
-// bodies the sun does not reach), and the render's mean over the reference's, within kMeanBand
-// (correlation and the dark ratio would not see the whole frame darkened). Measured at 160 x 90,
-// 32 samples per pixel: back-lit correlation 0.676, darkest quarter 2.38 x, mean 0.69 x; default
-// 0.754, 2.95 x, 0.82 x. Before the sun depth map counted the neighbours overlapping a particle
-// (and read the depth past tau 3 only as the last segment's extension, d1494dc): back-lit 0.627,
-// 3.96 x, 0.96 x; default 0.638, 5.76 x, 1.18 x. The bounds sit between; the reference's noise
-// moves the back-lit correlation by ~0.03 from one seed to another, so its bound is a floor. What is left: the darkest quarter still gets the light diffusing through a slab
-// (lib/diffusion.glsl), which falls with depth as 1 / (1 + a tau) where the finite clouds'
-// reference falls faster, and the rims are dimmer (README, "Checking the light").
+// each image smoothed over 3 x 3 pixels (the particles are drawn at half resolution). Three
+// measures per scene: the correlation of the two; the render's mean over the reference's in the
+// reference's darkest quarter of cloud pixels (the bodies the sun does not reach), chosen in one
+// estimate and measured in the other; and the render's mean over the reference's, within
+// kMeanBand (correlation and the dark ratio would not see the whole frame darkened). The mean is
+// below 1 because the outline's billows (lib/silhouette.glsl), the shading's alone, take 30 % of
+// each particle's disc and with it the brightest rims. Measured at 160 x 90, two estimates of 16
+// samples per pixel: back-lit correlation 0.732, darkest quarter 0.63 x, mean 0.54 x; default
+// 0.842, 0.80 x, 0.61 x. Before the diffusing light left through the cloud's sides
+// (lateralLeakRate) and while each outline took the light of its particle's brightest point
+// (clouds/shading.glsl): back-lit 0.637, 1.28 x, 0.68 x; default 0.767, 1.64 x, 0.82 x. The
+// bounds sit between, the correlations' with room for the reference's noise (~0.03 from one
+// seed to another).
 TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
   constexpr double kMeanBand[2] = {0.45, 1.6};
   struct Bound {
     const char* scene;
-    double minCorrelation, maxDarkRatio;
+    double minCorrelation, darkRatio[2];
   };
   const lut::DensityVolume volume = lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
-  for (const Bound b : {Bound{"clouds_backlit", 0.6, 3.2}, Bound{"default", 0.69, 4.3}}) {
+  for (const Bound b : {Bound{"clouds_backlit", 0.69, {0.45, 1.1}}, Bound{"default", 0.8, {0.55, 1.25}}}) {
     RenderRequest req = loadScene(b.scene);
     req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
     req.atmosphere.groundAlbedo = 0.0;
     const image::FloatImage img = render(req);
     ASSERT_FALSE(img.empty());
-    clouds::FieldReferenceSettings settings;
-    settings.samplesPerPixel = 32;
-    settings.density = &volume;
-    auto traced = Renderer::cloudReference(req, settings);
-    ASSERT_TRUE(traced.ok()) << traced.error().message;
-    const clouds::FieldReferenceImage& ref = traced.value();
+    // Two independent estimates (16 samples per pixel each): the pixels are chosen by one and
+    // measured in the other, both ways, so that the reference's noise does not pick its own
+    // darkest pixels (with one estimate its darkest quarter read 1.5-2 x darker than it is).
+    clouds::FieldReferenceImage refs[2];
+    for (int k = 0; k < 2; ++k) {
+      clouds::FieldReferenceSettings settings;
+      settings.samplesPerPixel = 16;
+      settings.seed = uint64_t(k + 1);
+      settings.density = &volume;
+      auto traced = Renderer::cloudReference(req, settings);
+      ASSERT_TRUE(traced.ok()) << traced.error().message;
+      refs[k] = traced.value();
+    }
     // Luminance per unit irradiance (the render's sunlight is the solar irradiance's), smoothed.
     const double sunLuminance = luminance(glm::dvec3(atmosphere::kSolarIrradiance[0], atmosphere::kSolarIrradiance[1],
                                                      atmosphere::kSolarIrradiance[2]));
-    std::vector<double> rendered(size_t(kWidth) * kHeight), reference(rendered.size());
+    const size_t pixels = size_t(kWidth) * kHeight;
+    std::vector<double> rendered(pixels), reference[2] = {std::vector<double>(pixels), std::vector<double>(pixels)};
     for (int y = 0; y < kHeight; ++y)
       for (int x = 0; x < kWidth; ++x) {
-        double r = 0.0, m = 0.0;
+        double r = 0.0, m[2] = {0.0, 0.0};
         int n = 0;
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
@@ -606,30 +621,40 @@ TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
             const double l = luminance(at(img, xx, yy));
             r += l < 50.0 * sunLuminance ? l / sunLuminance : 0.0;  // not the sun's disc
             const size_t i = size_t(yy) * kWidth + size_t(xx);
-            m += double(ref.single[i]) + double(ref.multiple[i]);
+            for (int k = 0; k < 2; ++k) m[k] += double(refs[k].single[i]) + double(refs[k].multiple[i]);
             ++n;
           }
-        rendered[size_t(y) * kWidth + x] = r / n;
-        reference[size_t(y) * kWidth + x] = m / n;
+        const size_t i = size_t(y) * kWidth + size_t(x);
+        rendered[i] = r / n;
+        for (int k = 0; k < 2; ++k) reference[k][i] = m[k] / n;
       }
-    const double brightest = *std::max_element(reference.begin(), reference.end());
-    std::vector<std::pair<double, double>> cloud;  // (reference, render)
-    for (size_t i = 0; i < reference.size(); ++i)
-      if (reference[i] > 0.004 * brightest) cloud.push_back({reference[i], rendered[i]});
+    auto both = [&](size_t i) { return 0.5 * (reference[0][i] + reference[1][i]); };
+    double brightest = 0.0;
+    for (size_t i = 0; i < pixels; ++i) brightest = std::max(brightest, both(i));
+    std::vector<size_t> cloud;
+    for (size_t i = 0; i < pixels; ++i)
+      if (both(i) > 0.004 * brightest) cloud.push_back(i);
     ASSERT_GT(cloud.size(), size_t(kWidth * kHeight / 20)) << b.scene;
     double sr = 0, sm = 0, srr = 0, smm = 0, srm = 0;
-    for (auto [r, m] : cloud) {
+    for (size_t i : cloud) {
+      const double r = both(i), m = rendered[i];
       sr += r, sm += m, srr += r * r, smm += m * m, srm += r * m;
     }
     const double n = double(cloud.size());
     const double correlation = (srm / n - sr / n * sm / n) / std::sqrt((srr / n - sr / n * sr / n) * (smm / n - sm / n * sm / n));
-    std::sort(cloud.begin(), cloud.end());
-    double darkRef = 0.0, darkRender = 0.0;
-    for (size_t i = 0; i < cloud.size() / 4; ++i) darkRef += cloud[i].first, darkRender += cloud[i].second;
+    double dark = 0.0;
+    for (int k = 0; k < 2; ++k) {
+      std::vector<size_t> order = cloud;
+      std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t c) { return reference[k][a] < reference[k][c]; });
+      double darkRef = 0.0, darkRender = 0.0;
+      for (size_t q = 0; q < order.size() / 4; ++q) darkRef += reference[1 - k][order[q]], darkRender += rendered[order[q]];
+      dark += 0.5 * darkRender / darkRef;
+    }
     std::printf("%s against the reference: %zu cloud pixels, correlation %.3f, darkest quarter %.2f x the reference's, all %.2f x\n",
-                b.scene, cloud.size(), correlation, darkRender / darkRef, sm / sr);
+                b.scene, cloud.size(), correlation, dark, sm / sr);
     EXPECT_GT(correlation, b.minCorrelation) << b.scene;
-    EXPECT_LT(darkRender / darkRef, b.maxDarkRatio) << b.scene;
+    EXPECT_GT(dark, b.darkRatio[0]) << b.scene;
+    EXPECT_LT(dark, b.darkRatio[1]) << b.scene;
     // Neither measure sees the whole frame too dark: the mean within a band around the reference's.
     EXPECT_GT(sm / sr, kMeanBand[0]) << b.scene;
     EXPECT_LT(sm / sr, kMeanBand[1]) << b.scene;
@@ -776,14 +801,18 @@ TEST(GoldenEnvironment, CubeMapOfTheDefaultScene) {
   ASSERT_EQ(strip.width, 64);
   ASSERT_EQ(strip.height, 384);
   checkGolden("cubemap_default", strip);
-  const SeamStats seams = cubeSeams(strip);
+  // The seams on 128-pixel faces: the faces' clouds are drawn at half resolution on grids that do
+  // not line up across an edge, so the two pixels of one direction differ by a little
+  // interpolation error, which at 64 pixels (32 particle-pass pixels a face) moved with every
+  // change of the clouds' light (0.53, 0.73, 0.78 of the neighbour difference). Measured 0.49
+  // at 128 pixels and 0.38 at 256 (0.48 and 0.33 before the lateral leak); a face turned or
+  // mirrored gives more than 1.
+  constexpr int kSeamFace = 128;
+  const SeamStats seams = cubeSeams(render(environmentScene("cubemap", kSeamFace)));
   std::printf("cube map seams: %d edge pairs differ by %.4f on average, neighbours inside a face by %.4f\n",
               seams.seamPairs, seams.acrossSeams, seams.alongside);
-  EXPECT_EQ(seams.seamPairs, 12 * 64 * 2);  // 12 edges, each pixel paired both ways
-  // The faces' clouds are drawn at half resolution on grids that do not line up across an edge,
-  // so the two pixels of one direction differ by a little interpolation error: measured 0.53 of
-  // the neighbour difference at 64-pixel faces, 0.2 at 256 (a face turned or mirrored: > 1).
-  EXPECT_LT(seams.acrossSeams, 0.75 * seams.alongside);
+  EXPECT_EQ(seams.seamPairs, 12 * kSeamFace * 2);  // 12 edges, each pixel paired both ways
+  EXPECT_LT(seams.acrossSeams, 0.65 * seams.alongside);
   EXPECT_EQ(envmapOfFile(req, strip), image::ExrEnvmap::Cube);
 }
 

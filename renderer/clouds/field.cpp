@@ -459,7 +459,7 @@ double exitFactor(const lut::gpu::CloudParticle& p, glm::dvec3 toSun, double oth
   const glm::dvec3 l = glm::normalize(toSun), up(glm::vec3(p.axisY));
   const double selfSigma = double(p.centre_m.w) * kMeanChordDensity;
   const double tauSun = othersAlongSun + selfSigma * (centreToSurface_m(p, l) + centreToSurface_m(p, -l));
-  const double tauVertical = othersVertical + selfSigma * (centreToSurface_m(p, up) + centreToSurface_m(p, -up));
+  const double tauVertical = othersVertical + ref::particleVerticalDepth(selfSigma, p.axisY.w, p.extra.y);
   return ref::slabExitFactor(glm::dot(l, up), tauSun, tauVertical);
 }
 

@@ -67,17 +67,12 @@ void main() {
   AerialSample ap = aerialPerspectiveAt(frame, world);
   o.aerialTransmittance = Vec4(ap.transmittance, 0.0);
   o.aerialInscatter = Vec4(ap.inscatter, 0.0);
-  // The sunlight at the particle's sunlit surface, where its centre's sun ray leaves it (its flat
-  // base where the sun is below it): what its outline's pixels take (clouds/shading.glsl).
-  Vec3 sunQ = toParticleUnits(p, cloudFrame.toSun.xyz);
-  Real toSurface_m = 1.0 / length(sunQ);
-  if (sunQ.y < -1e-12) toSurface_m = min(toSurface_m, p.extra.y / sunQ.y);
-  Vec4 atSurface = sunDepthRead(p, p.centre_m.xyz + cloudFrame.toSun.xyz * toSurface_m).light;
-  // And the other particles' depths there for the light diffusing through the cloud, so that an
-  // outline's direct light and its slab come from the same place (the slab from the walk, deeper
-  // at the centre, with the surface's direct light would clamp the diffuse light away).
-  Vec3 surface = sunDepthLight(atSurface, o.sun.a, p.extra.z, p.extra.w);
-  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), surface);
+  // The rate at which the light diffusing through the cloud leaves through its sides on the way
+  // from the sun (lib/diffusion.glsl, lateralLeakRate): the layer's vertical column through the
+  // particle, the others' above and below it (the walk's) and its own.
+  Real tauVertical = p.column.x + p.column.y + particleVerticalDepth(p.centre_m.w * cloudFrame.diffusion.y, p.axisY.w, p.extra.y);
+  Real leakRate = lateralLeakRate(dot(cloudFrame.toSun.xyz, p.axisY.xyz), tauVertical, g);
+  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), leakRate, 0.0, 0.0);
   lights[i] = o;
   writeSunGrid(i, p);
 }

@@ -4,9 +4,10 @@
 // the particle, the light diffusing to it through the rest of its cloud (lib/diffusion.glsl),
 // an ambient skylight term, then the air in front. Needs clouds/common.glsl.
 
-// Where the direct sunlight turns from the particle's sunlit surface's (at the outline) to the
-// pixel's own (inside), in the rim measure e (lib/silhouette.glsl): from the mean eroded rim
-// (e = SIL_DEPTH / 2) to the deepest (SIL_DEPTH). Measured on clouds_above and clouds_backlit.
+// Where the light of the pixel's point turns from that of the particle's surface on its sun ray
+// (at the outline) to the pixel's own, with the other particles inside the particle (inside),
+// in the rim measure e (lib/silhouette.glsl): from the mean eroded rim (e = SIL_DEPTH / 2) to the
+// deepest (SIL_DEPTH). Measured on clouds_above and clouds_backlit.
 const Real OUTLINE_LIGHT_E0 = 0.5 * SIL_DEPTH;
 const Real OUTLINE_LIGHT_E1 = SIL_DEPTH;
 
@@ -17,8 +18,7 @@ struct ParticleLight {
   Vec3 aerialTransmittance;  // of the air between the camera and the particle
   Vec3 aerialInscatter;
   Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
-  Real surfaceDirect;        // the direct sunlight the other particles let reach its sunlit surface (clouds/light.comp)
-  Vec2 surfaceDepths;        // the other particles' optical depth towards and away from the sun there
+  Real leakRate;             // the diffusing light's loss through the cloud's sides per unit depth towards the sun (clouds/light.comp)
   uint index;                // the particle's index (its grid of sun depth readings, clouds/common.glsl)
 };
 
@@ -125,36 +125,32 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // The direct sunlight across the particle (the sun depth map, read at the particle's grid of
     // nodes where the sun's rays through them leave it, interpolated at the pixel's point): the
     // silver lining of a back-lit cloud and the lit side of a wide one are thinner than a
-    // particle, which the per-particle occlusion cannot show.
-    // Towards the outline it gives way to the light at the particle's sunlit surface: a rim
-    // pixel's point lies at the particle's side, which inside a cloud is deep among its
-    // neighbours, and each particle's outline drew a dark ring over the lit tops around it.
+    // particle, which the per-particle occlusion cannot show. The light diffusing through the
+    // cloud's column along the sun (below) takes the other particles' depths from the map too:
+    // the column through the pixel's point is the cloud's (the walk's is the particle's centre's,
+    // smoothed over its neighbours, and wide bases seen from below showed each particle's grey).
+    Vec4 node = sunGridRead(p, light.index, dir * tPoint);
+    // The neighbours overlapping the particle shade the pixel's point over the part of the
+    // particle's chord along the sun between it and the exit (lib/sun_depth.glsl, overlap): in the
+    // direct light and as depth towards the sun rather than away from it. Without them the bodies
+    // of back-lit clouds, whose stacked particles overlap, were lit through their neighbours and
+    // reflected light back from the slab's side the sun had not reached. Towards the outline the
+    // overlap gives way: a rim pixel's point lies at the particle's side, which inside a cloud is
+    // deep among its neighbours, and each particle's outline drew a dark ring over the lit tops
+    // around it. There the light is that of the particle's surface where the point's sun ray
+    // leaves it. (It was the surface's where the centre's sun ray leaves it, the particle's
+    // brightest: against the Monte Carlo reference every particle inside a cloud had a bright
+    // outline, single scattering in the darkest half of the frame 4-10 x the reference's, and the
+    // correlation 0.70-0.78; README, "Checking the light".) The overlap is weighted by the map's
+    // share (sunGridNodeValue).
     Real pixelShare = smoothstep(OUTLINE_LIGHT_E0, OUTLINE_LIGHT_E1, e);
-    Real direct = light.surfaceDirect;
-    // The light diffusing through the cloud's column along the sun (below) takes the other
-    // particles' depths from the map too where it holds the pixel: the column through the
-    // pixel's point is the cloud's, the walk's is the particle's centre's, smoothed over its
-    // neighbours, and wide bases seen from below showed each particle's own grey.
-    // Towards the outline both go to the sunlit surface's, like the direct light.
-    Real othersToward = light.surfaceDepths.x, othersAway = light.surfaceDepths.y;
-    if (pixelShare > 0.0) {
-      Vec4 node = sunGridRead(p, light.index, dir * tPoint);
-      // The neighbours overlapping the particle shade the pixel's point over the part of the
-      // particle's chord along the sun between it and the exit (lib/sun_depth.glsl, overlap): in
-      // the direct light and as depth towards the sun rather than away from it. Without them the
-      // bodies of back-lit clouds, whose stacked particles overlap, were lit through their
-      // neighbours and reflected light back from the slab's side the sun had not reached (the
-      // darkest quarter of clouds_backlit, at 320 x 180, 7.8 x the Monte Carlo reference's with the
-      // map's deep knots alone, 4.7 x with them; 9.2 x with neither). The outline keeps its sunlit
-      // surface's light, where the overlap between is 0: with the overlap along that surface's ray
-      // the rims of back-lit clouds read darker against the reference (cumulus reference; README,
-      // "Checking the light"). The overlap is weighted by the map's share (sunGridNodeValue).
-      Vec3 here = sunGridNodeLight(node, selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6));
-      direct = mix(direct, here.x, pixelShare);
-      othersToward = mix(othersToward, here.y, pixelShare);
-      othersAway = mix(othersAway, here.z, pixelShare);
-    }
-    Vec2 fluxes = cloudDiffuseFluxes(othersToward, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, othersAway, direct,
+    Vec3 atSurface = sunGridNodeLight(node, 0.0);
+    Vec3 here = mix(atSurface, sunGridNodeLight(node, selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6)), pixelShare);
+    Real direct = here.x, othersToward = here.y, othersAway = here.z;
+    // What has not left through the cloud's sides on the way from the sun (lib/diffusion.glsl,
+    // lateralLeakRate; once per particle in clouds/light.comp).
+    Real leak = exp(-light.leakRate * (othersToward + selfSigma * selfPath_m.x));
+    Vec2 fluxes = cloudDiffuseFluxes(othersToward, selfSigma * selfPath_m.x, selfSigma * selfPath_m.y, othersAway, direct, leak,
                                      cloudFrame.diffusion.x);
     // Per unit area of the cloud's surface rather than of the beam (lib/diffusion.glsl,
     // slabExitFactor): a property of the particle's columns, computed once per particle on the

@@ -38,22 +38,56 @@ CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
   return r;
 }
 
+// A slab is as wide as it is long; a cloud is not, and light diffusing through it also leaves
+// through its sides. Seen across the sun, the cloud layer is a strip of vertical optical depth
+// tauVertical, and diffusion (a conservative medium in similarity-scaled depth) along a strip
+// whose top and base let light out falls as exp(-pi x / W) with the distance x along it, W the
+// strip's scaled depth plus the extrapolation length (0.7104 transport mean free paths, the
+// Milne problem's) on either side: its lowest mode, sin(pi z / W) across. The sun's rays
+// through a point run cos(elevation) of their length along the layer, so the light arriving
+// along them falls as exp(-rate x tau towards the sun), with rate below (per unit optical depth).
+// The strip's side is not all that is lit: the sun also enters its top all along it, which
+// slows the fall. DIFFUSION_LEAK scales the strip's rate for that, fitted against the Monte Carlo
+// reference of whole frames (cumulus reference; README, "Checking the light"): 0.35 over
+// clouds_backlit, default, clouds_low_sun and clouds_above (0.25 and 0.5 fit worse; 1, the bare
+// strip, darkens the bodies to a fifth of the reference's).
+const Real DIFFUSION_LEAK = 0.35;
+const Real DIFFUSION_EXTRAPOLATION = 0.7104;
+
+// The leak's rate per unit optical depth towards the sun, for a layer of vertical optical depth
+// tauVertical (its whole column through the particle) with the sun at sinElevation above the
+// layer's plane.
+CUMULUS_FN Real lateralLeakRate(Real sinElevation, Real tauVertical, Real g) {
+  Real cosElevation = sqrt(max(1.0 - sinElevation * sinElevation, 0.0));
+  Real w = (1.0 - g) * tauVertical + 2.0 * DIFFUSION_EXTRAPOLATION;
+  return DIFFUSION_LEAK * DIFFUSION_PI * cosElevation * (1.0 - g) / w;
+}
+
 // The light a point of a particle gets from the rest of its cloud: the slab of the whole column
 // through the point (the other particles' tauOthersToward and tauOthersAway, the particle's own
-// tauSelfToward and tauSelfAway on either side of the point) less what the particle alone would
-// diffuse in the part `occlusion` of the beam that reaches it, which its own tables already
-// give. Zero for a particle with no other in its column. The slab's flux away from the sun is
-// taken less the direct beam that reaches the point, occlusion x exp(-tauSelfToward), rather than
-// the slab's own exp(-tauOthersToward - tauSelfToward): the shading gives that beam per pixel
-// (the sun depth map), often more than the slab's own depth towards the sun lets through, and the light
-// must not arrive both ways. With occlusion = exp(-tauOthersToward) the two are the same.
+// tauSelfToward and tauSelfAway on either side of the point), times the part `leak` that has
+// not left through the cloud's sides on the way (exp(-lateralLeakRate x the depth towards the
+// sun); 1 for a slab), less what the particle alone would diffuse in the part `occlusion` of
+// the beam that reaches it, which its own tables already give. Zero for a particle with no
+// other in its column. The slab's flux away from the sun is taken less the direct beam that
+// reaches the point, occlusion x exp(-tauSelfToward), rather than the slab's own
+// exp(-tauOthersToward - tauSelfToward): the shading gives that beam per pixel (the sun depth
+// map), often more than the slab's own depth towards the sun lets through, and the light must
+// not arrive both ways. With occlusion = exp(-tauOthersToward) the two are the same.
 CUMULUS_FN Vec2 cloudDiffuseFluxes(Real tauOthersToward, Real tauSelfToward, Real tauSelfAway, Real tauOthersAway,
-                                   Real occlusion, Real g) {
+                                   Real occlusion, Real leak, Real g) {
   Real tauToward = tauOthersToward + tauSelfToward;
   Vec2 withCloud = diffuseFluxes(tauToward, tauSelfAway + tauOthersAway, g);
   withCloud.x = max(withCloud.x + exp(-tauToward) - occlusion * exp(-tauSelfToward), 0.0);
   Vec2 alone = diffuseFluxes(tauSelfToward, tauSelfAway, g) * occlusion;
-  return max(withCloud - alone, Vec2(0.0));
+  return max(withCloud * leak - alone, Vec2(0.0));
+}
+
+// The vertical optical depth of a particle's own solid through its centre (the diffusion's
+// extinction selfSigma), radiusY its vertical radius and cut its flat base in unit-sphere y
+// (in [-1, 0]): up to its top and down to its base.
+CUMULUS_FN Real particleVerticalDepth(Real selfSigma, Real radiusY_m, Real cut) {
+  return selfSigma * radiusY_m * (1.0 + min(-cut, 1.0));
 }
 
 // The diffuse radiance that reaches a viewer looking along unit `viewDir` (from the viewer into

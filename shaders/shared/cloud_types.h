@@ -32,8 +32,8 @@ struct CloudParticleLight {
   Vec4 aerialTransmittance;  // rgb: of the air between the camera and the particle
   Vec4 aerialInscatter;      // rgb
   Vec4 scattering;           // x: the multiple-scattering LUT over the disc the camera sees, per unit opacity; y: the
-                             // direct sunlight reaching the particle's sunlit surface (the sun depth map, or w of sun);
-                             // z, w: the other particles' optical depth towards and away from the sun there
+                             // rate at which the diffusing light leaves the cloud's sides, per unit optical depth
+                             // towards the sun (lib/diffusion.glsl, lateralLeakRate); z, w: 0
 };
 
 // Per-frame inputs of the cloud particle pass.
