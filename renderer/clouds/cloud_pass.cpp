@@ -4,6 +4,7 @@
 
 #include <glm/gtc/packing.hpp>
 
+#include "clouds/sun_depth_lib.hpp"
 #include "clouds/tiles.hpp"
 
 namespace cumulus::clouds {
@@ -159,7 +160,8 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
   }
-  const VkDeviceSize gridBytes = capacity * CLOUD_SUN_GRID * CLOUD_SUN_GRID * sizeof(glm::vec4);
+  // Each particle's grid of sun depth readings, laid out by the shaders' sunGridNodeIndex.
+  const VkDeviceSize gridBytes = VkDeviceSize(sundepth::sunGridNodeIndex(uint32_t(capacity), 0, 0)) * sizeof(glm::vec4);
   if (!sunGridBuffer_.get() || sunGridBuffer_.size() < gridBytes) {
     sunGridBuffer_ = vk::Buffer();
     CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, gridBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));

@@ -77,21 +77,17 @@ SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
                          p.centre_m.w * cloudFrame.diffusion.y, point);
 }
 
-// A particle's nodes in the grid buffer.
-const uint SUN_GRID_NODES = uint(CLOUD_SUN_GRID * CLOUD_SUN_GRID);
-
 #ifdef CLOUD_SUN_GRID_WRITER
 // Particle p's (index `index`) grid of sun depth readings (lib/sun_depth.glsl), written once per
 // frame by clouds/light.comp: each node's value as lib/sun_depth.glsl's sunGridNodeValue has it.
 void writeSunGrid(uint index, CloudParticle p) {
   Vec3 radii = Vec3(p.axisX.w, p.axisY.w, p.axisZ.w);
-  uint first = index * SUN_GRID_NODES;
   for (int j = 0; j < CLOUD_SUN_GRID; ++j)
     for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
       Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
                               p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
       SunDepthReading r = sunDepthRead(p, node);
-      sunGrid[first + uint(j * CLOUD_SUN_GRID + i)] = sunGridNodeValue(r.light, r.overlap, exp(-p.extra.z), p.extra.z, p.extra.w);
+      sunGrid[sunGridNodeIndex(index, i, j)] = sunGridNodeValue(r.light, r.overlap, exp(-p.extra.z), p.extra.z, p.extra.w);
     }
 }
 
@@ -102,9 +98,8 @@ Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
   Vec2 extent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
                               Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
   Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
-  IVec2 cell = sunGridCell(g);
-  uint at = index * SUN_GRID_NODES + uint(cell.y * CLOUD_SUN_GRID + cell.x);
-  uint up = uint(CLOUD_SUN_GRID);
-  return sunGridInterpolate(sunGrid[at], sunGrid[at + 1u], sunGrid[at + up], sunGrid[at + up + 1u], g);
+  IVec2 c = sunGridCell(g);
+  return sunGridInterpolate(sunGrid[sunGridNodeIndex(index, c.x, c.y)], sunGrid[sunGridNodeIndex(index, c.x + 1, c.y)],
+                            sunGrid[sunGridNodeIndex(index, c.x, c.y + 1)], sunGrid[sunGridNodeIndex(index, c.x + 1, c.y + 1)], g);
 }
 #endif

@@ -98,6 +98,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // On the opacity, not the optical depth: a chord of optical depth 20 would stay opaque down to
     // a twentieth of its depth and the rim would alias.
     if (outline < 1.0) f.tau = -log(1.0 - outline * (1.0 - exp(-f.tau)));
+    if (f.tau < 1e-4) return f;  // eroded by the billows: invisible, as below
     Real opacity = 1.0 - exp(-f.tau);
     Real phase = henyeyGreenstein(cloudFrame.toSun.w, dot(cloudFrame.toSun.xyz, dir));
     // Sunlight: the direct beam, shadowed by the occluders between the particle and the sun

@@ -154,6 +154,13 @@ CUMULUS_FN Vec2 sunGridCoordinates(Vec3 point, Vec3 centre, Vec3 axisU, Vec3 axi
 // The grid cell (its lower node) holding grid coordinates g.
 CUMULUS_FN IVec2 sunGridCell(Vec2 g) { return IVec2(clamp(floor(g), Vec2(0.0), Vec2(Real(CLOUD_SUN_GRID - 2)))); }
 
+// Where node (i, j) (along u, v) of particle `particle`'s grid lies in the grid buffer: each
+// particle's CLOUD_SUN_GRID^2 nodes in a row, v-major (clouds/light.comp writes them, the shading
+// reads the four around a point).
+CUMULUS_FN UInt sunGridNodeIndex(UInt particle, int i, int j) {
+  return particle * UInt(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + UInt(j * CLOUD_SUN_GRID + i);
+}
+
 // The bilinear interpolation at grid coordinates g of the cell's nodes (lower u and v first).
 CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 g) {
   Vec2 f = g - Vec2(sunGridCell(g));
