@@ -313,12 +313,21 @@ TEST(Diffusion, AParticleAloneGetsNothingFromItsCloud) {
     const double total = lit.x + ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0);
     EXPECT_NEAR(total, std::max(slab, ref::diffuseFluxes(2.0, 2.0, g).x * direct + direct * std::exp(-2.0)), 1e-12) << direct;
   }
-  // What leaves through the cloud's sides on the way goes from the cloud's light, not the
-  // particle's own: half the leak, the slab's light less the particle's alone, or nothing.
-  const glm::dvec2 leaked = ref::cloudDiffuseFluxes(others, 2.0, 2.0, 0.0, std::exp(-others), 0.5, g);
-  const glm::dvec2 slabUnder = ref::diffuseFluxes(others + 2.0, 2.0, g), alone = ref::diffuseFluxes(2.0, 2.0, g) * std::exp(-others);
-  EXPECT_NEAR(leaked.x, std::max(0.5 * slabUnder.x - alone.x, 0.0), 1e-12);
-  EXPECT_NEAR(leaked.y, std::max(0.5 * slabUnder.y - alone.y, 0.0), 1e-12);
+  // What leaves through the cloud's sides on the way goes from the cloud's diffuse light, not
+  // the particle's own nor the beam: on top of a deep cloud (the particle's own share is large)
+  // half the leak gives half the slab's light less the particle's alone.
+  const glm::dvec2 leaked = ref::cloudDiffuseFluxes(0.0, 2.0, 2.0, others, 1.0, 0.5, g);
+  const glm::dvec2 slabOnTop = ref::diffuseFluxes(2.0, 2.0 + others, g), alone = ref::diffuseFluxes(2.0, 2.0, g);
+  EXPECT_GT(alone.x, 0.1);
+  EXPECT_NEAR(leaked.x, std::max(0.5 * slabOnTop.x - alone.x, 0.0), 1e-12);
+  EXPECT_NEAR(leaked.y, std::max(0.5 * slabOnTop.y - alone.y, 0.0), 1e-12);
+  EXPECT_GT(leaked.y, 0.0);
+  // Under a deep cloud with more of the beam arriving than the slab lets through, the beam's
+  // excess comes off the leaked diffuse light whole.
+  const glm::dvec2 beamy = ref::cloudDiffuseFluxes(5.0, 0.5, 2.0, 0.0, 0.3, 0.5, g);
+  EXPECT_NEAR(beamy.x, 0.5 * ref::diffuseFluxes(5.5, 2.0, g).x + std::exp(-5.5) - 0.3 * std::exp(-0.5) -
+                           0.3 * ref::diffuseFluxes(0.5, 2.0, g).x, 1e-12);
+  EXPECT_GT(beamy.x, 0.01);
   // A viewer looking towards the sun sees the stream that travels away from it, and the other way.
   const glm::dvec3 toSun(0.0, 1.0, 0.0);
   EXPECT_NEAR(ref::diffuseRadianceTowards({1.0, 0.0}, toSun, toSun), 1.0 / 3.14159265358979323846, 1e-12);
@@ -357,8 +366,8 @@ TEST(Diffusion, LightLeavesAStripThroughItsTopAndBase) {
   // The leak's rate (lateralLeakRate, without the fit DIFFUSION_LEAK that allows for the sun also
   // entering the top) is the lowest diffusion mode's along a strip lit through its side: the
   // fluence falls as exp(-pi (1 - g) x / ((1 - g) tauVertical + 2 x 0.7104)). Against a Monte
-  // Carlo of the strip (collisions per unit depth, 40000 photons), fitted from one strip depth in
-  // to four, where the higher modes (3 x the rate) have died away. Measured: 1.3 % and 3.6 %
+  // Carlo of the strip (collisions per unit depth, 40000 photons), fitted from one e-folding
+  // length of that fall in to four, where the higher modes (3 x the rate) have died away. Measured: 1.3 % and 3.6 %
   // faster (optical depths 20 and 40); bounded at 8 % for the Monte Carlo's noise.
   constexpr double kStripRateError = 0.08;
   const double g = kDiffusionAsymmetry;

@@ -451,10 +451,11 @@ TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
 // Seen from below, a wide cloud's base is lit per unit area by mu0 of the sunlight that a
 // column across the beam gets (lib/diffusion.glsl, slabExitFactor), its sunlit edges by the light
 // they scatter: over the cloud pixels of the default frame's upper half, the brightest 10 % must
-// be at least kEdgesOverBases times the darkest 10 %. Measured 6.07 (7.10 without the diffusion;
-// 6.06 with the shader's exit factor set to 1: since the diffusing light leaves through the
+// be at least kEdgesOverBases times the darkest 10 %. Measured 5.89 (7.07 without the diffusion;
+// 5.87 with the shader's exit factor set to 1: since the diffusing light leaves through the
 // cloud's sides, the bases take little of it, and CloudTopsSeenFromAboveAreWhiteAgainstTheGround's
-// upper bound catches a shader that drops column.w). Before the lateral leak: 5.41, 3.63 with the
+// upper bound catches a shader that drops column.w; the bound still catches direct sunlight of
+// one value per particle, 2.40 below). Before the lateral leak: 5.41, 3.63 with the
 // exit factor 1, 7.77 without the diffusion; 3.69 before the sun depth map counted the particles overlapping a
 // particle, whose bodies were then lit through them, 3.51 of that without the exit factor).
 // (4.18 with the light diffusing through the cloud taking the walk's columns, per particle, whose
@@ -487,8 +488,8 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
-// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.92 (4.14 without the
-// exit factor, 5.89 without the diffusion; before the lateral leak 3.37, 3.75 before the
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.84 (4.03 without the
+// exit factor, 6.04 without the diffusion; before the lateral leak 3.37, 3.75 before the
 // sun depth map counted the particles overlapping a particle: the bodies near the sun, lit through
 // their neighbours, were brighter than the reference has them; 2.47 without the exit factor, 5.37
 // without the diffusion)); 2.14 while the
@@ -533,7 +534,7 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
   // the median of the same pixels with no clouds, and at most kTopsOverGroundMax times: a thick
   // top reflects ~0.8 of the light per unit area, the ground 0.3, ~2.7 x before the haze.
-  // Measured 2.30 (1.49 without the diffusion, 3.30 with the diffuse light per unit area across
+  // Measured 2.30 (1.49 without the diffusion, 3.31 with the diffuse light per unit area across
   // the beam, the exit factor 1). Before the lateral leak 2.44 (3.59 without the exit factor).
   // Before the sun depth map counted the particles overlapping a
   // particle: 2.34; without the light diffusing through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
@@ -574,10 +575,10 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
 // kMeanBand (correlation and the dark ratio would not see the whole frame darkened). The mean is
 // below 1 because the outline's billows (lib/silhouette.glsl), the shading's alone, take 30 % of
 // each particle's disc and with it the brightest rims. Measured at 160 x 90, two estimates of 16
-// samples per pixel: back-lit correlation 0.732, darkest quarter 0.63 x, mean 0.54 x; default
-// 0.842, 0.80 x, 0.61 x. Before the diffusing light left through the cloud's sides
+// samples per pixel: back-lit correlation 0.733, darkest quarter 0.74 x, mean 0.53 x; default
+// 0.851, 0.86 x, 0.60 x. Before the diffusing light left through the cloud's sides
 // (lateralLeakRate) and while each outline took the light of its particle's brightest point
-// (clouds/shading.glsl): back-lit 0.637, 1.28 x, 0.68 x; default 0.767, 1.64 x, 0.82 x. The
+// (clouds/shading.glsl): back-lit 0.637, 1.47 x, 0.68 x; default 0.767, 1.75 x, 0.82 x. The
 // bounds sit between, the correlations' with room for the reference's noise (~0.03 from one
 // seed to another).
 TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
@@ -644,7 +645,10 @@ TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
     const double correlation = (srm / n - sr / n * sm / n) / std::sqrt((srr / n - sr / n * sr / n) * (smm / n - sm / n * sm / n));
     double dark = 0.0;
     for (int k = 0; k < 2; ++k) {
-      std::vector<size_t> order = cloud;
+      // The selecting estimate's own cloud pixels: the mask must not see the measuring one.
+      std::vector<size_t> order;
+      for (size_t i = 0; i < pixels; ++i)
+        if (reference[k][i] > 0.004 * brightest) order.push_back(i);
       std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t c) { return reference[k][a] < reference[k][c]; });
       double darkRef = 0.0, darkRender = 0.0;
       for (size_t q = 0; q < order.size() / 4; ++q) darkRef += reference[1 - k][order[q]], darkRender += rendered[order[q]];
@@ -806,7 +810,7 @@ TEST(GoldenEnvironment, CubeMapOfTheDefaultScene) {
   // interpolation error, which at 64 pixels (32 particle-pass pixels a face) moved with every
   // change of the clouds' light (0.53, 0.73, 0.78 of the neighbour difference). Measured 0.49
   // at 128 pixels and 0.38 at 256 (0.48 and 0.33 before the lateral leak); a face turned or
-  // mirrored gives more than 1.
+  // mirrored gives more than 1; the bound is a third above the measurement.
   constexpr int kSeamFace = 128;
   const SeamStats seams = cubeSeams(render(environmentScene("cubemap", kSeamFace)));
   std::printf("cube map seams: %d edge pairs differ by %.4f on average, neighbours inside a face by %.4f\n",

@@ -7,7 +7,8 @@
 // Where the light of the pixel's point turns from that of the particle's surface on its sun ray
 // (at the outline) to the pixel's own, with the other particles inside the particle (inside),
 // in the rim measure e (lib/silhouette.glsl): from the mean eroded rim (e = SIL_DEPTH / 2) to the
-// deepest (SIL_DEPTH). Measured on clouds_above and clouds_backlit.
+// deepest (SIL_DEPTH). Chosen on clouds_above and clouds_backlit for the light at the centre's
+// sun ray; kept for the point's own, which the Monte Carlo reference prefers to the overlap there.
 const Real OUTLINE_LIGHT_E0 = 0.5 * SIL_DEPTH;
 const Real OUTLINE_LIGHT_E1 = SIL_DEPTH;
 
@@ -112,8 +113,8 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
     // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
     // own optical depth towards and away from the sun from there (its mean chord density), the
-    // other particles' from the sun depth map (below) or, beyond it and at the outline, the
-    // light-occlusion walk (extra.z, extra.w). The particle's own path ends at its flat base where
+    // other particles' from the sun depth map (its grid, below; beyond the map, the
+    // light-occlusion walk's extra.z, extra.w). The particle's own path ends at its flat base where
     // that comes first.
     Real tPoint = t0 + min(0.5 * (t1 - t0), 1.0 / max(sigma * density, 1e-6));
     Vec3 point = q + dq * tPoint;
@@ -139,14 +140,13 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // overlap gives way: a rim pixel's point lies at the particle's side, which inside a cloud is
     // deep among its neighbours, and each particle's outline drew a dark ring over the lit tops
     // around it. There the light is that of the particle's surface where the point's sun ray
-    // leaves it. (It was the surface's where the centre's sun ray leaves it, the particle's
+    // leaves it (the overlap's share fades out). (It was the surface's where the centre's sun ray leaves it, the particle's
     // brightest: against the Monte Carlo reference every particle inside a cloud had a bright
     // outline, single scattering in the darkest half of the frame 4-10 x the reference's, and the
     // correlation 0.70-0.78; README, "Checking the light".) The overlap is weighted by the map's
     // share (sunGridNodeValue).
     Real pixelShare = smoothstep(OUTLINE_LIGHT_E0, OUTLINE_LIGHT_E1, e);
-    Vec3 atSurface = sunGridNodeLight(node, 0.0);
-    Vec3 here = mix(atSurface, sunGridNodeLight(node, selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6)), pixelShare);
+    Vec3 here = sunGridNodeLight(node, pixelShare * selfPath_m.x / max(selfPath_m.x + selfPath_m.y, 1e-6));
     Real direct = here.x, othersToward = here.y, othersAway = here.z;
     // What has not left through the cloud's sides on the way from the sun (lib/diffusion.glsl,
     // lateralLeakRate; once per particle in clouds/light.comp).

@@ -77,10 +77,11 @@ CUMULUS_FN Real lateralLeakRate(Real sinElevation, Real tauVertical, Real g) {
 CUMULUS_FN Vec2 cloudDiffuseFluxes(Real tauOthersToward, Real tauSelfToward, Real tauSelfAway, Real tauOthersAway,
                                    Real occlusion, Real leak, Real g) {
   Real tauToward = tauOthersToward + tauSelfToward;
-  Vec2 withCloud = diffuseFluxes(tauToward, tauSelfAway + tauOthersAway, g);
+  // The leak takes diffuse light only: the beam does not leave sideways.
+  Vec2 withCloud = diffuseFluxes(tauToward, tauSelfAway + tauOthersAway, g) * leak;
   withCloud.x = max(withCloud.x + exp(-tauToward) - occlusion * exp(-tauSelfToward), 0.0);
   Vec2 alone = diffuseFluxes(tauSelfToward, tauSelfAway, g) * occlusion;
-  return max(withCloud * leak - alone, Vec2(0.0));
+  return max(withCloud - alone, Vec2(0.0));
 }
 
 // The vertical optical depth of a particle's own solid through its centre (the diffusion's
