@@ -576,9 +576,10 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
 // below 1 because the outline's billows (lib/silhouette.glsl), the shading's alone, take 30 % of
 // each particle's disc and with it the brightest rims. Measured at 160 x 90, two estimates of 16
 // samples per pixel: back-lit correlation 0.733, darkest quarter 0.74 x, mean 0.53 x; default
-// 0.851, 0.86 x, 0.60 x. Before the diffusing light left through the cloud's sides
-// (lateralLeakRate) and while each outline took the light of its particle's brightest point
-// (clouds/shading.glsl): back-lit 0.637, 1.47 x, 0.68 x; default 0.767, 1.75 x, 0.82 x. The
+// 0.851, 0.86 x, 0.60 x; low sun 0.604, 0.91 x, 0.59 x. Before the diffusing light left through
+// the cloud's sides (lateralLeakRate) and while each outline took the light of its particle's
+// brightest point (clouds/shading.glsl): back-lit 0.637, 1.47 x, 0.68 x; default 0.767, 1.75 x,
+// 0.82 x; low sun 0.544, 2.32 x, 0.83 x. The
 // bounds sit between, the correlations' with room for the reference's noise (~0.03 from one
 // seed to another).
 TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
@@ -588,7 +589,8 @@ TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
     double minCorrelation, darkRatio[2];
   };
   const lut::DensityVolume volume = lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
-  for (const Bound b : {Bound{"clouds_backlit", 0.69, {0.45, 1.1}}, Bound{"default", 0.8, {0.55, 1.25}}}) {
+  for (const Bound b : {Bound{"clouds_backlit", 0.69, {0.45, 1.1}}, Bound{"default", 0.8, {0.55, 1.25}},
+                        Bound{"clouds_low_sun", 0.57, {0.5, 1.6}}}) {
     RenderRequest req = loadScene(b.scene);
     req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
     req.atmosphere.groundAlbedo = 0.0;
