@@ -49,8 +49,8 @@ CUMULUS_FN Vec2 diffuseFluxes(Real tauToward, Real tauAway, Real g) {
 // The strip's side is not all that is lit: the sun also enters its top all along it, which
 // slows the fall. DIFFUSION_LEAK scales the strip's rate for that, fitted against the Monte Carlo
 // reference of whole frames (cumulus reference; README, "Checking the light"): 0.35 over
-// clouds_backlit, default, clouds_low_sun and clouds_above (0.25 and 0.5 fit worse; 1, the bare
-// strip, darkens the bodies to a fifth of the reference's).
+// clouds_backlit, default, clouds_low_sun and clouds_above with the outline's billows off (0.25
+// and 0.5 fit worse; 1, the bare strip, darkens the darkest quarter to 0.5-0.6 of the reference's).
 const Real DIFFUSION_LEAK = 0.35;
 const Real DIFFUSION_EXTRAPOLATION = 0.7104;
 
