@@ -196,6 +196,14 @@ lut::gpu::CloudParticle sphereAt(glm::vec3 c, float r, float sigma) {
 
 // ---- light diffusing between particles (shaders/lib/diffusion.glsl)
 
+// The cosine of a Henyey-Greenstein deflection of asymmetry g from a uniform number x in [0, 1)
+// (the inverse of its cumulative distribution; uniform for g = 0).
+double henyeyGreensteinCosine(double g, double x) {
+  if (std::abs(g) <= 1e-6) return 2.0 * x - 1.0;
+  const double k = (1.0 - g * g) / (1.0 - g + 2.0 * g * x);
+  return (1.0 + g * g - k * k) / (2.0 * g);
+}
+
 // A conservative slab of optical depth tau lit by a beam at normal incidence, scattering with a
 // Henyey-Greenstein phase function of asymmetry g: the fractions of the beam's photons that leave
 // through the lit side (R) and through the other (T), by Monte Carlo.
@@ -215,9 +223,7 @@ std::pair<double, double> monteCarloSlab(double tau, double g, int photons, uint
       if (z < 0.0) { ++reflected; break; }
       if (z > tau) { ++transmitted; break; }
       // Henyey-Greenstein: the cosine of the deflection, then a uniform azimuth.
-      const double x = u01(rng);
-      const double k = (1.0 - g * g) / (1.0 - g + 2.0 * g * x);
-      const double cosT = std::abs(g) > 1e-6 ? (1.0 + g * g - k * k) / (2.0 * g) : 2.0 * x - 1.0;
+      const double cosT = henyeyGreensteinCosine(g, u01(rng));
       const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT)), phi = 2.0 * 3.14159265358979323846 * u01(rng);
       mu = mu * cosT + std::sqrt(std::max(0.0, 1.0 - mu * mu)) * sinT * std::cos(phi);
     }
@@ -348,9 +354,7 @@ std::vector<double> monteCarloStripCollisions(double tauVertical, double g, int 
       p += d * -std::log(1.0 - u01(rng));
       if (p.x < 0.0 || p.z < 0.0 || p.z > tauVertical || p.x >= double(xMax)) break;
       collisions[size_t(p.x)] += 1.0;
-      const double x = u01(rng);
-      const double k = (1.0 - g * g) / (1.0 - g + 2.0 * g * x);
-      const double cosT = (1.0 + g * g - k * k) / (2.0 * g);
+      const double cosT = henyeyGreensteinCosine(g, u01(rng));
       const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT)), phi = 2.0 * 3.14159265358979323846 * u01(rng);
       // Deflect d by (cosT, phi) about itself.
       const glm::dvec3 a = std::abs(d.x) < 0.9 ? glm::dvec3(1.0, 0.0, 0.0) : glm::dvec3(0.0, 1.0, 0.0);
