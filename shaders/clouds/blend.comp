@@ -43,7 +43,7 @@ void main() {
     uint n = min(uint(GROUP), end - base);
     for (uint j = 0; j < n; ++j) {
       CloudParticleLight l = stagedLights[j];
-      ParticleLight light = ParticleLight(l.sun, l.ambient.rgb, l.aerialTransmittance.rgb, l.aerialInscatter.rgb, l.scattering.x, l.scattering.y, stagedIndices[j]);
+      ParticleLight light = ParticleLight(l.sun, l.ambient.rgb, l.aerialTransmittance.rgb, l.aerialInscatter.rgb, l.scattering.x, l.scattering.y, l.scattering.zw, stagedIndices[j]);
       ParticleFragment f = shadeParticle(stagedParticles[j], dir, ground, light);
       if (f.hit) s = vbAdd(s, vbLayer(f.front_m, f.back_m, f.tau, f.color));
     }

@@ -93,10 +93,9 @@ void writeSunGrid(uint index, CloudParticle p) {
 
 #else
 // The grid's values (writeSunGrid) at a camera-relative point of particle p: the four nodes
-// around it, interpolated bilinearly.
-Vec4 sunGridRead(CloudParticle p, uint index, Vec3 point) {
-  Vec2 extent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
-                              Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
+// around it, interpolated bilinearly. `extent` is the particle's sunGridExtent (once per particle,
+// clouds/light.comp: CloudParticleLight.scattering.zw).
+Vec4 sunGridRead(CloudParticle p, uint index, Vec2 extent, Vec3 point) {
   Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
   IVec2 c = sunGridCell(g);
   return sunGridInterpolate(sunGrid[sunGridNodeIndex(index, c.x, c.y)], sunGrid[sunGridNodeIndex(index, c.x + 1, c.y)],

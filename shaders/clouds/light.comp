@@ -72,7 +72,10 @@ void main() {
   // particle, the others' above and below it (the walk's) and its own.
   Real tauVertical = p.column.x + p.column.y + particleVerticalDepth(p.centre_m.w * cloudFrame.diffusion.y, p.axisY.w, p.extra.y);
   Real leakRate = lateralLeakRate(dot(cloudFrame.toSun.xyz, p.axisY.xyz), tauVertical, g);
-  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), leakRate, 0.0, 0.0);
+  // The particle's extent across the sun, which every fragment's grid reading needs.
+  Vec2 gridExtent = sunGridExtent(cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz,
+                                  Vec3(p.axisX.w, p.axisY.w, p.axisZ.w));
+  o.scattering = Vec4(meanMultipleScatteringPerOpacity(p), leakRate, gridExtent);
   lights[i] = o;
   writeSunGrid(i, p);
 }

@@ -14,7 +14,7 @@ layout(location = 6) flat in vec4 inScattering;
 layout(location = 0) out vec4 outColor;
 
 void main() {
-  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inParticle);
+  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inScattering.zw, inParticle);
   Vec3 dir = normalize(inViewPos);
   ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;

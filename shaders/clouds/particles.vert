@@ -14,7 +14,7 @@ layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x t
 layout(location = 3) flat out vec3 outAmbient;       // isotropic ambient radiance
 layout(location = 4) flat out vec3 outAerialTransmittance;
 layout(location = 5) flat out vec3 outAerialInscatter;
-layout(location = 6) flat out vec4 outScattering;  // CloudParticleLight.scattering: the MS LUT per unit opacity, the diffusion's leak rate
+layout(location = 6) flat out vec4 outScattering;  // CloudParticleLight.scattering: the MS LUT per unit opacity, the diffusion's leak rate, the grid's extent
 
 void main() {
   uint index = visible[gl_InstanceIndex];

@@ -21,7 +21,7 @@ layout(location = 1) out vec4 outLayerRadiance;  // rgb
 layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittance
 
 void main() {
-  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inParticle);
+  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inScattering.zw, inParticle);
   Vec3 dir = normalize(inViewPos);
   ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
   if (!f.hit) discard;

@@ -20,6 +20,7 @@ struct ParticleLight {
   Vec3 aerialInscatter;
   Real multiplePerOpacity;   // the multiple-scattering LUT over the particle's disc, per unit opacity (clouds/light.comp)
   Real leakRate;             // the diffusing light's loss through the cloud's sides per unit depth towards the sun (clouds/light.comp)
+  Vec2 gridExtent;           // its extent across the sun, for its grid of sun depth readings (clouds/light.comp)
   uint index;                // the particle's index (its grid of sun depth readings, clouds/common.glsl)
 };
 
@@ -131,7 +132,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // cloud's column along the sun (below) takes the other particles' depths from the map too:
     // the column through the pixel's point is the cloud's (the walk's is the particle's centre's,
     // smoothed over its neighbours, and wide bases seen from below showed each particle's grey).
-    Vec4 node = sunGridRead(p, light.index, dir * tPoint);
+    Vec4 node = sunGridRead(p, light.index, light.gridExtent, dir * tPoint);
     // The neighbours overlapping the particle shade the pixel's point over the part of the
     // particle's chord along the sun between it and the exit (lib/sun_depth.glsl, overlap): in the
     // direct light and as depth towards the sun rather than away from it. Without them the bodies

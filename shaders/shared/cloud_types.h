@@ -33,7 +33,8 @@ struct CloudParticleLight {
   Vec4 aerialInscatter;      // rgb
   Vec4 scattering;           // x: the multiple-scattering LUT over the disc the camera sees, per unit opacity; y: the
                              // rate at which the diffusing light leaves the cloud's sides, per unit optical depth
-                             // towards the sun (lib/diffusion.glsl, lateralLeakRate); z, w: 0
+                             // towards the sun (lib/diffusion.glsl, lateralLeakRate); z, w: its extent across the sun
+                             // (lib/sun_depth.glsl, sunGridExtent), for its grid of sun depth readings
 };
 
 // Per-frame inputs of the cloud particle pass.
