@@ -1092,13 +1092,17 @@ namespace sundepthread {
 // grid nodes) and the grid's interpolation, on a CPU map.
 CUMULUS_SHADER_TYPES(double)
 const SunDepthMap* readMap = nullptr;
+const SunDepthMap* readFarMap = nullptr;  // below readMap in the image, as the renderer uploads them (or none)
 bool readOutside = false;  // a fetch outside the map (the shader's imageLoad would read 0)
 Vec4 fetchSunDepth(IVec2 t) {
-  if (t.x < 0 || t.y < 0 || t.x >= readMap->size || t.y >= 2 * readMap->size) {
+  const int n = readMap->size;
+  const SunDepthMap* m = t.y >= 2 * n && readFarMap ? readFarMap : readMap;
+  if (m == readFarMap) t.y -= 2 * n;
+  if (t.x < 0 || t.y < 0 || t.x >= m->size || t.y >= 2 * m->size) {
     readOutside = true;
     return Vec4(0.0);
   }
-  return Vec4(readMap->texels[size_t(t.y) * size_t(readMap->size) + size_t(t.x)]);
+  return Vec4(m->texels[size_t(t.y) * size_t(m->size) + size_t(t.x)]);
 }
 #define SUN_DEPTH_HAS_MAP
 #include "lib/hash.glsl"
@@ -1108,11 +1112,13 @@ Vec4 fetchSunDepth(IVec2 t) {
 
 SunDepthReading readWithOverlap(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readMap = &m;
+  readFarMap = nullptr;
   SunDepthFrame f;
   f.toSun = toSun;
   f.axisU = m.axisU;
   f.axisV = m.axisV;
   f.map = glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size));
+  f.firstRow = 0;
   return sunDepthReadAll(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
                          glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
                          double(p.centre_m.w) * kMeanChordDensity, point);
@@ -1143,6 +1149,124 @@ glm::dvec4 gridRead(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::Clou
   const glm::ivec2 cell = sunGridCell(g);
   auto node = [&](int i, int j) { return buffer.at(sunGridNodeIndex(kIndex, i, j)); };
   return sunGridInterpolate(node(cell.x, cell.y), node(cell.x + 1, cell.y), node(cell.x, cell.y + 1), node(cell.x + 1, cell.y + 1), g);
+}
+
+// The renderer's two maps (clouds/common.glsl's sunDepthRead): the near one in the image's first
+// rows, the far one below it.
+SunDepthReading readCascade(const SunDepthMap& nearMap, const SunDepthMap& farMap, glm::dvec3 toSun, const lut::gpu::CloudParticle& p,
+                            glm::dvec3 point) {
+  readMap = &nearMap;
+  readFarMap = &farMap;
+  SunDepthFrame nearFrame;
+  nearFrame.toSun = toSun;
+  nearFrame.axisU = nearMap.axisU;
+  nearFrame.axisV = nearMap.axisV;
+  nearFrame.map = glm::dvec4(nearMap.origin_m.x, nearMap.origin_m.y, nearMap.texel_m, double(nearMap.size));
+  nearFrame.firstRow = 0;
+  SunDepthFrame farFrame = nearFrame;
+  farFrame.map = glm::dvec4(farMap.origin_m.x, farMap.origin_m.y, farMap.texel_m, double(farMap.size));
+  farFrame.firstRow = 2 * farMap.size;
+  return sunDepthReadCascade(nearFrame, farFrame, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)),
+                             glm::dvec3(glm::vec3(p.axisY)), glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w),
+                             double(p.extra.y), double(p.centre_m.w) * kMeanChordDensity, point);
+}
+
+// The cascade of two readings: the near one where it holds the point (its w = 1), the far one
+// where the near one holds nothing, weighted by their holds in between, and nothing (w = 0) only
+// where neither holds the point.
+TEST(SunDepthMap, TheCascadeTakesTheNearMapWhereItHoldsThePoint) {
+  SunDepthReading nearReading, farReading;
+  nearReading.light = glm::dvec4(0.2, 3.0, 9.0, 1.0);
+  nearReading.overlap = 1.5;
+  farReading.light = glm::dvec4(0.6, 1.0, 4.0, 1.0);
+  farReading.overlap = 0.5;
+  SunDepthReading r = sunDepthCascade(nearReading, farReading);
+  EXPECT_EQ(r.light, nearReading.light);
+  EXPECT_EQ(r.overlap, nearReading.overlap);
+  nearReading.light.w = 0.0;
+  r = sunDepthCascade(nearReading, farReading);
+  EXPECT_NEAR(glm::length(r.light - farReading.light), 0.0, 1e-15);
+  EXPECT_NEAR(r.overlap, farReading.overlap, 1e-15);
+  // Half held by the near map, the far one holding all: half each.
+  nearReading.light.w = 0.5;
+  r = sunDepthCascade(nearReading, farReading);
+  EXPECT_NEAR(r.light.y, 2.0, 1e-12);
+  EXPECT_NEAR(r.light.x, 0.4, 1e-12);
+  EXPECT_NEAR(r.overlap, 1.0, 1e-12);
+  EXPECT_NEAR(r.light.w, 1.0, 1e-12);
+  // The far map fading out too: its share is what the near one leaves, times its own hold.
+  farReading.light.w = 0.5;
+  r = sunDepthCascade(nearReading, farReading);
+  EXPECT_NEAR(r.light.w, 0.75, 1e-12);
+  EXPECT_NEAR(r.light.y, (3.0 * 0.5 + 1.0 * 0.25) / 0.75, 1e-12);
+  // Neither: w = 0, and sunDepthLight takes the particle's own light-occlusion values.
+  nearReading.light = glm::dvec4(1.0, 0.0, 0.0, 0.0);
+  farReading.light = glm::dvec4(1.0, 0.0, 0.0, 0.0);
+  r = sunDepthCascade(nearReading, farReading);
+  EXPECT_EQ(r.light.w, 0.0);
+  EXPECT_EQ(sunDepthLight(r.light, 0.3, 7.0, 2.0), glm::dvec3(0.3, 7.0, 2.0));
+}
+
+// The renderer's two maps over an overcast layer: every particle within the cut-off is held by
+// them at full weight, and at the point a camera below sees (the middle of a particle's flat
+// base, just inside it), the other particles' optical depth towards the sun, as the shading takes
+// it there (the reading past the particle's own chord plus the others inside that chord), follows
+// the brute-force sum over the particles' chords. Beyond the near map the particles took the
+// light-occlusion walk's depth from their centres instead (the only reading before the far map),
+// which misses the neighbours beside a particle between its base and its centre's height.
+TEST(SunDepthMap, TheFarMapCarriesTheDepthOutToTheCutoff) {
+  using namespace sundepthtest;
+  // Measured, of the depth: the near map's mean |error| 0.045 (its 64 m texels), the far map's
+  // 0.20 (448 m texels: the bilinear reading between columns up to a particle apart), both
+  // unbiased (+0.01, +0.04); the walk's from the centres is 0.41 too shallow on average.
+  constexpr double kNearError = 0.1;
+  constexpr double kFarError = 0.3;
+  constexpr double kBias = 0.1;
+  CloudSettings s = settings(0.9);
+  const glm::dvec3 cam(0.0, 2.0, 0.0);
+  std::vector<lut::gpu::CloudParticle> ps = buildParticles(s, cam);
+  const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.75, -0.5));
+  computeLightOcclusion(ps, toSun, 2.0 * s.quality.innerCellSize_m);
+  const SunDepthMap nearMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, kSunDepthTexel_m);
+  const SunDepthMap farMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, farSunDepthTexel_m(s.quality.cutoffDistance_m));
+  EXPECT_EQ(farMap.texel_m, 448.0);
+  double mapError[2] = {0.0, 0.0}, mapBias[2] = {0.0, 0.0}, walkError = 0.0;
+  int counted[2] = {0, 0}, held = 0;
+  for (size_t i = 0; i < ps.size(); i += 7) {
+    const auto& p = ps[i];
+    const glm::dvec3 c(glm::vec3(p.centre_m)), up(glm::vec3(p.axisY));
+    const double distance = glm::length(glm::dvec2(c.x, c.z));
+    if (distance > s.quality.cutoffDistance_m) continue;
+    const SunDepthReading r = readCascade(nearMap, farMap, toSun, p, c);
+    EXPECT_EQ(r.light.w, 1.0) << "particle " << i << " at " << distance << " m";
+    held += r.light.w == 1.0;
+    // Just above the flat base's middle, and the others' chords from there towards the sun.
+    const glm::dvec3 point = c + up * (double(p.axisY.w) * (double(p.extra.y) + 0.02));
+    std::vector<lut::gpu::CloudParticle> others;
+    for (size_t j = 0; j < ps.size(); ++j)
+      if (j != i && glm::length(glm::dvec3(glm::vec3(ps[j].centre_m)) - c) < 20000.0) others.push_back(ps[j]);
+    const double exact = bruteTau(others, nearMap, toSun, {glm::dot(point, nearMap.axisU), glm::dot(point, nearMap.axisV)},
+                                  glm::dot(point, toSun));
+    if (exact < 5.0) continue;  // the diffusion's depths: a thin column's light is the direct beam's
+    const SunDepthReading at = readCascade(nearMap, farMap, toSun, p, point);
+    const double shaded = at.light.y + at.overlap;
+    const int region = nearMap.texel_m * nearMap.size * 0.4 > std::max(std::abs(glm::dot(c, nearMap.axisU)), std::abs(glm::dot(c, nearMap.axisV))) ? 0 : 1;
+    mapError[region] += std::abs(shaded - exact) / exact;
+    mapBias[region] += (shaded - exact) / exact;
+    ++counted[region];
+    if (region == 1) walkError += (double(p.extra.z) - exact) / exact;
+  }
+  ASSERT_GT(counted[0], 30);
+  ASSERT_GT(counted[1], 300);
+  std::printf("%d particles held; the others' depth towards the sun from a particle's base, off by (of itself, mean |error|, "
+              "mean error): the maps %.3f, %+.3f inside the near map (%d particles), %.3f, %+.3f beyond it (%d); there the walk's "
+              "from the centre %+.3f\n",
+              held, mapError[0] / counted[0], mapBias[0] / counted[0], counted[0], mapError[1] / counted[1], mapBias[1] / counted[1],
+              counted[1], walkError / counted[1]);
+  EXPECT_LT(mapError[0] / counted[0], kNearError);
+  EXPECT_LT(mapError[1] / counted[1], kFarError);
+  EXPECT_LT(std::abs(mapBias[0] / counted[0]), kBias);
+  EXPECT_LT(std::abs(mapBias[1] / counted[1]), kBias);
 }
 
 TEST(SunDepthMap, TheGridBufferHoldsEachParticlesNodesOnce) {

@@ -137,7 +137,7 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
 
 Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                          vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage,
-                         const SunShadowMap* shadow, const SunDepthMap* sunDepth) {
+                         const SunShadowMap* shadow, const SunDepthMap* sunDepth, const SunDepthMap* sunDepthFar) {
   if (downscale != 1 && downscale != 2 && downscale != 4)
     return makeError(ErrorKind::InvalidArgument, "cloud downscale must be 1, 2 or 4, got " + std::to_string(downscale));
   // Rounded up: the viewport maps the whole frame onto it either way.
@@ -193,16 +193,29 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     for (int c = 0; c < 4; ++c) shadowHalves[4 * i + size_t(c)] = glm::packHalf1x16(t[c]);
   }
   CUMULUS_TRY(shadowMap_.upload(ctx_, shadowHalves.data(), shadowHalves.size() * sizeof(uint16_t)));
-  // The sun depth map (one empty texel when there is none: the binding stays valid).
-  const uint32_t nd = sunDepth ? uint32_t(sunDepth->size) : 1u;
+  // The sun depth maps, near then far, in one image (one empty texel each when there is none: the
+  // binding stays valid).
+  if (sunDepth && sunDepthFar && sunDepthFar->size != sunDepth->size)
+    return makeError(ErrorKind::InvalidArgument, "the far sun depth map must have as many texels as the near one (" +
+                                                     std::to_string(sunDepthFar->size) + " vs " + std::to_string(sunDepth->size) + ")");
+  const uint32_t nd = sunDepth ? uint32_t(sunDepth->size) : sunDepthFar ? uint32_t(sunDepthFar->size) : 1u;
   if (!sunDepth_.get() || sunDepth_.extent().width != nd) {
     sunDepth_ = vk::Image();
-    // The texels' upper halves above, their lower halves below (shaders/lib/sun_depth.glsl).
-    CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, 2 * nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
+    // Each map's upper halves above its lower halves (shaders/lib/sun_depth.glsl); the far map
+    // below the near one.
+    CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, 4 * nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
   const SunDepthTexel empty = sunDepthKnots({});
-  const std::vector<glm::vec4> emptyDepth{empty.upper, empty.lower};
-  const std::vector<glm::vec4>& depthTexels = sunDepth ? sunDepth->texels : emptyDepth;
+  std::vector<glm::vec4> depthTexels;
+  depthTexels.reserve(size_t(4) * nd * nd);
+  for (const SunDepthMap* map : {sunDepth, sunDepthFar}) {
+    if (map) {
+      depthTexels.insert(depthTexels.end(), map->texels.begin(), map->texels.end());
+    } else {
+      depthTexels.insert(depthTexels.end(), size_t(nd) * nd, empty.upper);
+      depthTexels.insert(depthTexels.end(), size_t(nd) * nd, empty.lower);
+    }
+  }
   CUMULUS_TRY(sunDepth_.upload(ctx_, depthTexels.data(), depthTexels.size() * sizeof(glm::vec4)));
   const vk::Extent3 shaftSize{std::max(1u, (outputSize.width + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE),
                               std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};

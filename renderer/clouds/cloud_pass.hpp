@@ -51,10 +51,12 @@ class CloudPass {
   // flatCoverage: the distant flat layer's coverage (frame.flatLayer and coverageMap describe
   // it), or null when it is off; shadow: the clouds' shadow for light shafts (frame.shafts and
   // shadowAxis* describe it), or null; sunDepth: the sun depth map (frame.sunDepth, on the
-  // shadow map's axes), or null (frame.sunDepth.w must then be 0).
+  // shadow map's axes), or null (frame.sunDepth.w must then be 0); sunDepthFar: the coarser map
+  // beyond it (frame.sunDepthFar), with as many texels, or null (frame.sunDepthFar.w = 0).
   Status upload(const std::vector<lut::gpu::CloudParticle>& particles, const lut::gpu::CloudFrameParams& frame,
                 vk::Extent3 outputSize, int downscale, Blending blending, const CoverageGrid* flatCoverage = nullptr,
-                const SunShadowMap* shadow = nullptr, const SunDepthMap* sunDepth = nullptr);
+                const SunShadowMap* shadow = nullptr, const SunDepthMap* sunDepth = nullptr,
+                const SunDepthMap* sunDepthFar = nullptr);
 
   // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
   // record() (RGBA16F).

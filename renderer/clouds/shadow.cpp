@@ -145,6 +145,10 @@ SunDepthTexel sunDepthKnots(const std::vector<SunChord>& chords) {
   return knotsOf(chords.data(), chords.size(), events);
 }
 
+double farSunDepthTexel_m(double cutoff_m) {
+  return kSunDepthTexel_m * std::ceil(2.5 * cutoff_m / (kSunDepthTexels * kSunDepthTexel_m));
+}
+
 SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
                                glm::dvec3 cam, int size, double texel_m) {
   SunDepthMap m;

@@ -46,6 +46,17 @@ struct SunDepthMap : LightSpaceGrid {
   std::vector<glm::vec4> texels;
 };
 
+// The sun depth maps the renderer builds (shaders/lib/sun_depth.glsl, sunDepthCascade): the near
+// one, 256 texels of 64 m, 16 km around the camera (512 of 32 m drew the same picture at 3-4 x
+// the CPU time and upload), and a far one of as many texels, a multiple of 64 m wide, that holds
+// every particle within the cut-off at full weight: a map fades out over its outer tenth, so it
+// is 2.5 cut-offs wide (448 m texels at normal quality). One map of 256 m texels for the whole
+// field read the nearest clouds coarser (their correlation with the Monte Carlo reference 0.80
+// -> 0.72 in the default scene).
+constexpr int kSunDepthTexels = 256;
+constexpr double kSunDepthTexel_m = 64.0;
+double farSunDepthTexel_m(double cutoff_m);
+
 // Like computeSunShadowMap (the same snapping); the particles' optical depth is their extinction
 // x kMeanChordDensity (as the light-occlusion walk takes it) along the chord of their ellipsoid
 // above its flat base (which the walk leaves whole).

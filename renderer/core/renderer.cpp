@@ -125,11 +125,6 @@ Result<clouds::CloudSettings> Renderer::cloudSettings(const RenderRequest& r) {
 // in-scatter also holds multiply scattered light, which still reaches shadowed air
 // (heuristic; single scattering is most of it over the few kilometres under a cloud).
 constexpr double kShaftStrength = 0.8;
-// The sun depth map (shaders/lib/sun_depth.glsl): 256 texels of 64 m, 16 km around the camera.
-// 512 of 32 m drew the same picture (the outlines take the particle's surface light) at 3-4 x
-// the CPU time and upload.
-constexpr int kSunDepthTexels = 256;
-constexpr double kSunDepthTexel_m = 64.0;
 
 // Depth only clips.
 glm::mat4 Renderer::clipFromView(const View& v) {
@@ -197,9 +192,11 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     h.shadow = clouds::computeSunShadowMap(shafts ? h.particles : std::vector<lut::gpu::CloudParticle>{}, toSun,
                                            request.camera.position_m, shafts ? 256 : 1, 125.0);
     phases.lap("cpu.shadow_map");
-    // The direct sunlight across each particle: the sun depth map around the camera, on the
-    // shadow map's axes. Beyond it the particles keep their per-particle occlusion.
-    h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, kSunDepthTexels, kSunDepthTexel_m);
+    // The direct sunlight across each particle: the sun depth maps around the camera, on the
+    // shadow map's axes, the near one and the coarser one out to the cut-off. Beyond them the
+    // particles keep their per-particle occlusion.
+    h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::kSunDepthTexel_m);
+    h.sunDepthFar = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::farSunDepthTexel_m(cut));
     phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);
   }
@@ -207,6 +204,7 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   const auto& grid = hostClouds_->grid;
   const auto& shadow = hostClouds_->shadow;
   const auto& sunDepth = hostClouds_->sunDepth;
+  const auto& sunDepthFar = hostClouds_->sunDepthFar;
   particleCount_ = particles.size();
   lut::gpu::CloudFrameParams cf{};
   const glm::mat4 m = clipFromView(view);
@@ -231,9 +229,10 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
   cf.diffusion = glm::vec4(float(clouds::kDiffusionAsymmetry), float(clouds::kMeanChordDensity), 0.0f, 0.0f);
   cf.sunDepth = glm::vec4(float(sunDepth.origin_m.x), float(sunDepth.origin_m.y), float(sunDepth.texel_m), float(sunDepth.size));
+  cf.sunDepthFar = glm::vec4(float(sunDepthFar.origin_m.x), float(sunDepthFar.origin_m.y), float(sunDepthFar.texel_m), float(sunDepthFar.size));
   const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
   const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
-  CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow, &sunDepth));
+  CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow, &sunDepth, &sunDepthFar));
   phases.lap("cpu.upload");
   return {};
 }

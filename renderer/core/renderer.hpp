@@ -129,7 +129,7 @@ class Renderer {
     std::vector<lut::gpu::CloudParticle> particles;  // occlusion applied
     clouds::CoverageGrid grid;
     clouds::SunShadowMap shadow;
-    clouds::SunDepthMap sunDepth;
+    clouds::SunDepthMap sunDepth, sunDepthFar;
   };
   std::optional<HostClouds> hostClouds_;
   clouds::BlendPath cloudBlendPath_ = clouds::BlendPath::Auto;

@@ -15,7 +15,7 @@ CUMULUS_SHADER_TYPES(float)
 static_assert(sizeof(ParticleRenderParams) == 9 * 16, "ParticleRenderParams must match std140 (9 vec4)");
 static_assert(sizeof(CloudParticle) == 6 * 16, "CloudParticle must match std430 (6 vec4)");
 static_assert(sizeof(CloudParticleLight) == 5 * 16, "CloudParticleLight must match std430 (5 vec4)");
-static_assert(sizeof(CloudFrameParams) == 16 * 16, "CloudFrameParams must match std140 (16 vec4)");
+static_assert(sizeof(CloudFrameParams) == 17 * 16, "CloudFrameParams must match std140 (17 vec4)");
 }  // namespace gpu
 
 class CloudLutTextures {

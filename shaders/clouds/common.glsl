@@ -66,15 +66,20 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
   return r;
 }
 
-// The sun depth map's reading (lib/sun_depth.glsl, sunDepthReadAll) for a point of particle p.
+// The sun depth maps' reading (lib/sun_depth.glsl, sunDepthReadCascade) for a point of particle
+// p: the near map in the image's first rows, the far one below it.
 SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
-  SunDepthFrame f;
-  f.toSun = cloudFrame.toSun.xyz;
-  f.axisU = cloudFrame.shadowAxisU.xyz;
-  f.axisV = cloudFrame.shadowAxisV.xyz;
-  f.map = cloudFrame.sunDepth;
-  return sunDepthReadAll(f, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w), p.extra.y,
-                         p.centre_m.w * cloudFrame.diffusion.y, point);
+  SunDepthFrame nearFrame;
+  nearFrame.toSun = cloudFrame.toSun.xyz;
+  nearFrame.axisU = cloudFrame.shadowAxisU.xyz;
+  nearFrame.axisV = cloudFrame.shadowAxisV.xyz;
+  nearFrame.map = cloudFrame.sunDepth;
+  nearFrame.firstRow = 0;
+  SunDepthFrame farFrame = nearFrame;
+  farFrame.map = cloudFrame.sunDepthFar;
+  farFrame.firstRow = 2 * int(cloudFrame.sunDepthFar.w);  // as many texels as the near map
+  return sunDepthReadCascade(nearFrame, farFrame, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w),
+                             p.extra.y, p.centre_m.w * cloudFrame.diffusion.y, point);
 }
 
 #ifdef CLOUD_SUN_GRID_WRITER

@@ -114,7 +114,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // The light scattered elsewhere in the cloud, passed on as far as the particle is opaque, at
     // the point the pixel sees (a mean free path into the chord, or its middle): the particle's
     // own optical depth towards and away from the sun from there (its mean chord density), the
-    // other particles' from the sun depth map (its grid, below; beyond the map, the
+    // other particles' from the sun depth maps (its grid, below; beyond both maps, the
     // light-occlusion walk's extra.z, extra.w). The particle's own path ends at its flat base where
     // that comes first.
     Real tPoint = t0 + min(0.5 * (t1 - t0), 1.0 / max(sigma * density, 1e-6));

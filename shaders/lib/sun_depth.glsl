@@ -168,7 +168,8 @@ CUMULUS_FN Vec4 sunGridInterpolate(Vec4 n00, Vec4 n10, Vec4 n01, Vec4 n11, Vec2 
 }
 
 // ---- reading the map at a point: the includer provides Vec4 fetchSunDepth(IVec2 texel), over
-// the whole map of size x 2 size texels (the upper halves in rows 0 .. size - 1, the lower below), and
+// an image holding one or more maps of size x 2 size texels each, one below the other (a map's
+// upper halves in its rows 0 .. size - 1, its lower halves below, from its frame's first row), and
 // defines SUN_DEPTH_HAS_MAP before including (clouds/light.comp reads the storage image, the CPU
 // tests a SunDepthMap).
 // An upper bound on tau at coordinate `at` of a texel's ray, from its knots below `at` and its
@@ -188,14 +189,15 @@ CUMULUS_FN Real sunDepthBoundAbove(Vec4 upper, Vec4 lower, Real at, Real ownLow,
 }
 
 #ifdef SUN_DEPTH_HAS_MAP
-// The map's frame, as CloudFrameParams holds it: unit toSun, the light-space axes (shadowAxisU,
-// shadowAxisV) and `map` = (u, v) of its corner (m, camera-relative), texel size (m), texels per
-// side (0: no map).
+// A map's frame, as CloudFrameParams holds it: unit toSun, the light-space axes (shadowAxisU,
+// shadowAxisV), `map` = (u, v) of its corner (m, camera-relative), texel size (m), texels per
+// side (0: no map), and the image row its texels start at.
 struct SunDepthFrame {
   Vec3 toSun;
   Vec3 axisU;
   Vec3 axisV;
   Vec4 map;
+  int firstRow;
 };
 
 // What the other particles do to the sunlight at `point` (camera-relative metres) of a particle
@@ -256,8 +258,8 @@ CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 ax
     Vec2 corner = Vec2(Real(k & 1), Real(k >> 1));
     Vec2 at = base + corner;
     CutSphereChord own = cutSphereChord(q0 + stepU * corner.x + stepV * corner.y, sunQ, cut);
-    Vec4 texelDepth = fetchSunDepth(IVec2(at));
-    Vec4 texelDeep = fetchSunDepth(IVec2(at) + IVec2(0, int(n)));
+    Vec4 texelDepth = fetchSunDepth(IVec2(at) + IVec2(0, f.firstRow));
+    Vec4 texelDeep = fetchSunDepth(IVec2(at) + IVec2(0, f.firstRow + int(n)));
     Real tau;
     Real ownChord_m = 0.0;
     Real overlapHere = 0.0;
@@ -279,6 +281,34 @@ CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 ax
   reading.light = r;
   reading.overlap = overlap;
   return reading;
+}
+
+// Two maps of the same texel count, the near one finer (renderer/core/renderer.cpp): the near
+// map's reading where it holds the point, the far one's where the near one fades out over its
+// outer tenth and beyond, and w = 0 (the particle's own light-occlusion values, sunDepthLight)
+// only beyond both. The far map reaches past the particles' cut-off: without it, the particles
+// beyond the near map's 8 km took their light from the light-occlusion walk at their centres,
+// whose split of the column above and below the centre is not the point's: a wide layer seen
+// from below, whose visible points lie low in its column, read as much as 2 x too bright there
+// against the Monte Carlo reference (README, "Checking the light").
+CUMULUS_FN SunDepthReading sunDepthCascade(SunDepthReading nearReading, SunDepthReading farReading) {
+  Real wNear = nearReading.light.w;
+  Real wFar = (1.0 - wNear) * farReading.light.w;
+  Real w = wNear + wFar;
+  if (w <= 0.0) return nearReading;
+  SunDepthReading r;
+  r.light = Vec4((Vec3(nearReading.light) * wNear + Vec3(farReading.light) * wFar) / w, w);
+  r.overlap = (nearReading.overlap * wNear + farReading.overlap * wFar) / w;
+  return r;
+}
+
+// The reading at `point` of a particle (as sunDepthReadAll) through a near map and a far one
+// (sunDepthCascade): the far map is read only where the near one does not hold the point.
+CUMULUS_FN SunDepthReading sunDepthReadCascade(SunDepthFrame nearFrame, SunDepthFrame farFrame, Vec3 centre, Vec3 axisX, Vec3 axisY,
+                                               Vec3 axisZ, Vec3 radii, Real cut, Real ownSigma, Vec3 point) {
+  SunDepthReading nearReading = sunDepthReadAll(nearFrame, centre, axisX, axisY, axisZ, radii, cut, ownSigma, point);
+  if (nearReading.light.w >= 1.0) return nearReading;
+  return sunDepthCascade(nearReading, sunDepthReadAll(farFrame, centre, axisX, axisY, axisZ, radii, cut, ownSigma, point));
 }
 
 #endif

@@ -59,4 +59,5 @@ struct CloudFrameParams {
   Vec4 diffusion;      // x = asymmetry g it is scaled with, y = mean chord density of a particle
   // The sun depth map (lib/sun_depth.glsl), on the shadow map's axes.
   Vec4 sunDepth;       // xy = (u, v) of the map's corner (m, camera-relative), z = texel size (m), w = texels per side (0: off)
+  Vec4 sunDepthFar;    // the coarser map beyond it, the same way (as many texels per side; w = 0: off)
 };
