@@ -426,6 +426,58 @@ TEST(GoldenClouds, LightShaftsOnlyTakeLightAway) {
   std::printf("light shafts: the back-lit scene is %.1f %% darker\n", 100.0 * (1.0 - sumWith / sumWithout));
 }
 
+// The distant flat layer goes on to its limb in every direction. Seen from 10 km up, the layer
+// (a shell at its middle altitude) meets the sky 2.9 degrees below the horizontal, ~320 km away,
+// twice as far as the coverage texture reaches (4 cut-offs); beyond the texture it has the
+// texture's mean coverage (clouds/shafts.comp). In a vacuum (black sky) the layer's top edge, the
+// first row from the top at half the layer's brightness below it, must lie within kLimbRows of
+// the limb's row in every column. Before, the layer ended at the texture's square edge: its top
+// edge ran in steps up to 7.5 rows below the limb (at this 20-degree field of view, 12 rows per
+// degree); now 1.3.
+TEST(GoldenClouds, TheDistantLayerReachesItsLimb) {
+  constexpr double kLimbRows = 2.5;  // the 1/4-resolution layer's bilinear ramp is 4 rows wide
+  RenderRequest req = loadScene("clouds_above");
+  req.camera.position_m = {0.0, 10000.0, 0.0};
+  req.camera.pitch_deg = -3.0;
+  req.camera.vfov_deg = 20.0;
+  req.output.width = 320;
+  req.output.height = 240;
+  req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
+  req.atmosphere.groundAlbedo = 0.0;
+  const image::FloatImage img = render(req);
+  ASSERT_FALSE(img.empty());
+  const double R = req.atmosphere.planetRadius_m;
+  const double layer_m = req.clouds.base_altitude_m + 0.5 * req.clouds.thickness_m;
+  const double depression = std::acos((R + layer_m) / (R + req.camera.position_m.y));
+  // The camera looks north (-Z), pitched down; rows and columns at the pixel centres.
+  const double pitch = req.camera.pitch_deg * std::acos(-1.0) / 180.0;
+  const double tanY = std::tan(0.5 * req.camera.vfov_deg * std::acos(-1.0) / 180.0), tanX = tanY * img.width / img.height;
+  const glm::dvec3 forward(0.0, std::sin(pitch), -std::cos(pitch)), right(1.0, 0.0, 0.0), up = glm::cross(right, forward);
+  double worst = 0.0;
+  for (int x = 0; x < img.width; ++x) {
+    const double ndcX = (x + 0.5) / img.width * 2.0 - 1.0;
+    // The limb's row: where the ray's depression below the horizontal reaches the limb's.
+    double limbRow = -1.0;
+    for (int y = 0; y + 1 < img.height && limbRow < 0.0; ++y) {
+      auto dep = [&](double row) {
+        const double ndcY = 1.0 - (row + 0.5) / img.height * 2.0;
+        const glm::dvec3 d = glm::normalize(forward + right * (ndcX * tanX) + up * (ndcY * tanY));
+        return -std::asin(d.y);
+      };
+      if (dep(y) <= depression && dep(y + 1) > depression) limbRow = y + (depression - dep(y)) / (dep(y + 1) - dep(y));
+    }
+    ASSERT_GE(limbRow, 0.0) << "the limb is in the frame";
+    const double below = luminance(at(img, x, std::min(int(limbRow) + 8, img.height - 1)));
+    ASSERT_GT(below, 0.0) << "the layer below its limb, column " << x;
+    int edge = 0;
+    while (edge < img.height && luminance(at(img, x, edge)) < 0.5 * below) ++edge;
+    // The half-brightness row of the layer's ramp against the limb's (both at pixel centres).
+    worst = std::max(worst, std::abs(edge - 0.5 - limbRow));
+  }
+  std::printf("the distant layer's top edge: at most %.2f rows from its limb\n", worst);
+  EXPECT_LT(worst, kLimbRows);
+}
+
 TEST(GoldenClouds, TheDefaultSceneIsACumulusSky) {
   // {} renders clouds: flat bases darker than the sunlit sky around them, tops brighter, seen
   // through the haze (the upper frame has clouds, the horizon row is hazier than the zenith row).
@@ -488,8 +540,8 @@ TEST(GoldenClouds, WideCloudsHaveDarkerBasesThanSunlitEdges) {
 // Back-lit clouds glow where the sunlight reaches them: forward scattering (the phase function's
 // peak) makes the clouds around the sun brighter than those far from it. clouds_backlit (sun 14
 // degrees up, in the view): the median luminance of the cloud pixels within 0.12 of the image's
-// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.84 (4.03 without the
-// exit factor, 6.04 without the diffusion; before the lateral leak 3.37, 3.75 before the
+// width of the sun over that of the cloud pixels beyond 0.3 of it. Measured 4.86 (4.84 before
+// the far sun depth map; 4.03 without the exit factor, 6.04 without the diffusion; before the lateral leak 3.37, 3.75 before the
 // sun depth map counted the particles overlapping a particle: the bodies near the sun, lit through
 // their neighbours, were brighter than the reference has them; 2.47 without the exit factor, 5.37
 // without the diffusion)); 2.14 while the
@@ -534,8 +586,8 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
   // brightest 5 % of the lower half of the frame (tops) must be at least kTopsOverGround times
   // the median of the same pixels with no clouds, and at most kTopsOverGroundMax times: a thick
   // top reflects ~0.8 of the light per unit area, the ground 0.3, ~2.7 x before the haze.
-  // Measured 2.30 (1.49 without the diffusion, 3.31 with the diffuse light per unit area across
-  // the beam, the exit factor 1). Before the lateral leak 2.44 (3.59 without the exit factor).
+  // Measured 2.31 (2.30 before the far sun depth map; 1.49 without the diffusion, 3.31 with the
+  // diffuse light per unit area across the beam, the exit factor 1). Before the lateral leak 2.44 (3.59 without the exit factor).
   // Before the sun depth map counted the particles overlapping a
   // particle: 2.34; without the light diffusing through the cloud 1.72, with the diffusion's columns from the walk (per particle, through its
   // centre) rather than the sun depth map (through the pixel's point) 1.91, so the bound sits above
@@ -575,11 +627,13 @@ TEST(GoldenClouds, CloudTopsSeenFromAboveAreWhiteAgainstTheGround) {
 // kMeanBand (correlation and the dark ratio would not see the whole frame darkened). The mean is
 // below 1 because the outline's billows (lib/silhouette.glsl), the shading's alone, take 30 % of
 // each particle's disc and with it the brightest rims. Measured at 160 x 90, two estimates of 16
-// samples per pixel: back-lit correlation 0.733, darkest quarter 0.74 x, mean 0.53 x; default
-// 0.851, 0.86 x, 0.60 x; low sun 0.604, 0.91 x, 0.59 x. Before the diffusing light left through
+// samples per pixel: back-lit correlation 0.732, darkest quarter 0.76 x, mean 0.54 x; default
+// 0.851, 0.86 x, 0.60 x; low sun 0.600, 1.03 x, 0.61 x. Before the diffusing light left through
 // the cloud's sides (lateralLeakRate) and while each outline took the light of its particle's
 // brightest point (clouds/shading.glsl): back-lit 0.637, 1.47 x, 0.68 x; default 0.767, 1.75 x,
-// 0.82 x; low sun 0.544, 2.32 x, 0.83 x. The
+// 0.82 x; low sun 0.544, 2.32 x, 0.83 x. Overcast (its layer reaching the horizon): 0.377, 1.00 x,
+// 0.75 x; before the far sun depth map (sunDepthCascade), which the particles beyond 8 km now
+// take their light from: 0.191, 1.35 x, 0.91 x. The
 // bounds sit between, the correlations' with room for the reference's noise (~0.03 from one
 // seed to another).
 TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
@@ -590,7 +644,7 @@ TEST(GoldenClouds, LightFollowsTheMonteCarloReference) {
   };
   const lut::DensityVolume volume = lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
   for (const Bound b : {Bound{"clouds_backlit", 0.69, {0.45, 1.1}}, Bound{"default", 0.8, {0.55, 1.25}},
-                        Bound{"clouds_low_sun", 0.57, {0.5, 1.6}}}) {
+                        Bound{"clouds_low_sun", 0.57, {0.5, 1.6}}, Bound{"clouds_overcast", 0.3, {0.7, 1.2}}}) {
     RenderRequest req = loadScene(b.scene);
     req.atmosphere.rayleighDensityScale = req.atmosphere.mieDensityScale = req.atmosphere.ozoneDensityScale = 0.0;
     req.atmosphere.groundAlbedo = 0.0;

@@ -157,6 +157,9 @@ CoverageGrid coverageGrid(const CloudSettings& s, glm::dvec3 cam, int size, doub
       }
     g.values.swap(blurred);
   }
+  double sum = 0.0;
+  for (float v : g.values) sum += double(v);
+  g.mean = g.values.empty() ? 0.0 : sum / double(g.values.size());
   return g;
 }
 

@@ -94,6 +94,7 @@ struct CoverageGrid {
   double texel_m = 0.0;
   glm::dvec2 origin_m{0.0};  // world (x, z) of texel (0, 0)'s outer corner
   std::vector<float> values;
+  double mean = 0.0;  // of the values: the layer beyond the grid (clouds/shafts.comp)
 };
 CoverageGrid coverageGrid(const CloudSettings& s, glm::dvec3 cameraPosition_m, int size, double texel_m);
 // The flat layer's vertical optical thickness of one cloud: the particles' extinction x their

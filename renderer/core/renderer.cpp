@@ -222,7 +222,7 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   // to the horizon.
   cf.flatLayer = glm::vec4(float(cs.baseAltitude_m + 0.5 * cs.thickness_m), float(clouds::flatLayerOpticalThickness(cs)), 1.0f,
                            float(clouds::kFlatFill));
-  cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), 0.0f, 0.0f);
+  cf.flatFade = glm::vec4(float(0.8 * cut), float(cut), float(grid.mean), 0.0f);
   cf.coverageMap = glm::vec4(float(grid.origin_m.x), float(grid.origin_m.y), float(grid.texel_m), float(grid.size));
   cf.shadowAxisU = glm::vec4(glm::vec3(shadow.axisU), float(shadow.origin_m.x));
   cf.shadowAxisV = glm::vec4(glm::vec3(shadow.axisV), float(shadow.origin_m.y));

@@ -95,9 +95,13 @@ FlatLayer flatLayerAlong(Vec3 dir, Real ground) {
   if (t >= ground) return none;
   Real fade = smoothstep(cloudFrame.flatFade.x, cloudFrame.flatFade.y, t);
   Vec3 world = frame.cameraPosition_m.xyz + dir * t;
+  // The coverage texture reaches 4 cut-offs from the camera; beyond it, towards a horizon that
+  // lies further from above the layer (~200 km from 5 km up), the layer has the texture's mean
+  // coverage (cloudFrame.flatFade.z), crossfaded over the texture's outer tenth: the layer ended
+  // at the texture's square edge, which drew its top edge against the sky in steps.
   Vec2 uv = (world.xz - cloudFrame.coverageMap.xy) / (cloudFrame.coverageMap.z * cloudFrame.coverageMap.w);
-  if (any(lessThan(uv, Vec2(0.0))) || any(greaterThan(uv, Vec2(1.0)))) return none;
-  Real coverage = textureLod(coverageMap, uv, 0.0).r;
+  Real inGrid = smoothstep(0.0, 0.1, min(min(uv.x, uv.y), min(1.0 - uv.x, 1.0 - uv.y)));
+  Real coverage = mix(cloudFrame.flatFade.z, textureLod(coverageMap, uv, 0.0).r, inGrid);
   Vec3 up = normalize(planetPosition(atmosphere, world));
   Real slant = max(abs(dot(up, dir)), 0.05);
   Real tauCloud = cloudFrame.flatLayer.y;

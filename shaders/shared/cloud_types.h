@@ -49,7 +49,7 @@ struct CloudFrameParams {
   Vec4 odSize;         // optical-depth LUT size
   // The distant flat layer (clouds/shafts.comp), taking over from the particles.
   Vec4 flatLayer;      // x = altitude of its middle (m), y = vertical optical thickness of a cloud, z = 1: on, w = fill fraction
-  Vec4 flatFade;       // x, y = distances (m) over which the particles fade out and the layer in
+  Vec4 flatFade;       // x, y = distances (m) over which the particles fade out and the layer in; z = the coverage beyond coverageMap
   Vec4 coverageMap;    // xy = world (x, z) of the coverage texture's corner (m), z = texel size (m), w = texels per side
   // Light shafts (clouds/shafts.comp): the light-space shadow map of the clouds.
   Vec4 shadowAxisU;    // xyz unit, orthogonal to the sun; w = u of the map's corner (m, camera-relative)
