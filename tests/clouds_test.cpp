@@ -1091,18 +1091,21 @@ namespace sundepthread {
 // shaders/lib/sun_depth.glsl's reading at a point (as clouds/light.comp runs it at each particle's
 // grid nodes) and the grid's interpolation, on a CPU map.
 CUMULUS_SHADER_TYPES(double)
+// One map (readMap), or the renderer's image of both (readImage, sunDepthImageTexels, readWidth
+// texels wide).
 const SunDepthMap* readMap = nullptr;
-const SunDepthMap* readFarMap = nullptr;  // below readMap in the image, as the renderer uploads them (or none)
+const std::vector<glm::vec4>* readImage = nullptr;
+int readWidth = 0;
 bool readOutside = false;  // a fetch outside the map (the shader's imageLoad would read 0)
 Vec4 fetchSunDepth(IVec2 t) {
-  const int n = readMap->size;
-  const SunDepthMap* m = t.y >= 2 * n && readFarMap ? readFarMap : readMap;
-  if (m == readFarMap) t.y -= 2 * n;
-  if (t.x < 0 || t.y < 0 || t.x >= m->size || t.y >= 2 * m->size) {
+  const std::vector<glm::vec4>& texels = readImage ? *readImage : readMap->texels;
+  const int width = readImage ? readWidth : readMap->size;
+  const int rows = int(texels.size()) / width;
+  if (t.x < 0 || t.y < 0 || t.x >= width || t.y >= rows) {
     readOutside = true;
     return Vec4(0.0);
   }
-  return Vec4(m->texels[size_t(t.y) * size_t(m->size) + size_t(t.x)]);
+  return Vec4(texels[size_t(t.y) * size_t(width) + size_t(t.x)]);
 }
 #define SUN_DEPTH_HAS_MAP
 #include "lib/hash.glsl"
@@ -1112,7 +1115,7 @@ Vec4 fetchSunDepth(IVec2 t) {
 
 SunDepthReading readWithOverlap(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readMap = &m;
-  readFarMap = nullptr;
+  readImage = nullptr;
   SunDepthFrame f;
   f.toSun = toSun;
   f.axisU = m.axisU;
@@ -1151,21 +1154,16 @@ glm::dvec4 gridRead(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::Clou
   return sunGridInterpolate(node(cell.x, cell.y), node(cell.x + 1, cell.y), node(cell.x, cell.y + 1), node(cell.x + 1, cell.y + 1), g);
 }
 
-// The renderer's two maps (clouds/common.glsl's sunDepthRead): the near one in the image's first
-// rows, the far one below it.
-SunDepthReading readCascade(const SunDepthMap& nearMap, const SunDepthMap& farMap, glm::dvec3 toSun, const lut::gpu::CloudParticle& p,
-                            glm::dvec3 point) {
-  readMap = &nearMap;
-  readFarMap = &farMap;
-  SunDepthFrame nearFrame;
-  nearFrame.toSun = toSun;
-  nearFrame.axisU = nearMap.axisU;
-  nearFrame.axisV = nearMap.axisV;
-  nearFrame.map = glm::dvec4(nearMap.origin_m.x, nearMap.origin_m.y, nearMap.texel_m, double(nearMap.size));
-  nearFrame.firstRow = 0;
-  SunDepthFrame farFrame = nearFrame;
-  farFrame.map = glm::dvec4(farMap.origin_m.x, farMap.origin_m.y, farMap.texel_m, double(farMap.size));
-  farFrame.firstRow = 2 * farMap.size;
+// The renderer's two maps as the particle shaders read them (clouds/common.glsl's sunDepthRead):
+// one image (`image`, sunDepthImageTexels), each map's frame from sunDepthMapFrame.
+SunDepthReading readCascade(const std::vector<glm::vec4>& image, const SunDepthMap& nearMap, const SunDepthMap& farMap, glm::dvec3 toSun,
+                            const lut::gpu::CloudParticle& p, glm::dvec3 point) {
+  readImage = &image;
+  readWidth = nearMap.size;
+  auto frame = [&](const SunDepthMap& m, int level) {
+    return sunDepthMapFrame(toSun, m.axisU, m.axisV, glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size)), level, readWidth);
+  };
+  const SunDepthFrame nearFrame = frame(nearMap, 0), farFrame = frame(farMap, 1);
   return sunDepthReadCascade(nearFrame, farFrame, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)),
                              glm::dvec3(glm::vec3(p.axisY)), glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w),
                              double(p.extra.y), double(p.centre_m.w) * kMeanChordDensity, point);
@@ -1228,8 +1226,10 @@ TEST(SunDepthMap, TheFarMapCarriesTheDepthOutToTheCutoff) {
   const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.3, 0.75, -0.5));
   computeLightOcclusion(ps, toSun, 2.0 * s.quality.innerCellSize_m);
   const SunDepthMap nearMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, kSunDepthTexel_m);
-  const SunDepthMap farMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, farSunDepthTexel_m(s.quality.cutoffDistance_m));
+  const SunDepthMap farMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, farSunDepthTexel_m(s.quality));
   EXPECT_EQ(farMap.texel_m, 448.0);
+  const std::vector<glm::vec4> image = sunDepthImageTexels(&nearMap, &farMap);
+  ASSERT_EQ(image.size(), size_t(4) * size_t(kSunDepthTexels) * size_t(kSunDepthTexels));
   double mapError[2] = {0.0, 0.0}, mapBias[2] = {0.0, 0.0}, walkError = 0.0;
   int counted[2] = {0, 0}, held = 0;
   for (size_t i = 0; i < ps.size(); i += 7) {
@@ -1237,7 +1237,7 @@ TEST(SunDepthMap, TheFarMapCarriesTheDepthOutToTheCutoff) {
     const glm::dvec3 c(glm::vec3(p.centre_m)), up(glm::vec3(p.axisY));
     const double distance = glm::length(glm::dvec2(c.x, c.z));
     if (distance > s.quality.cutoffDistance_m) continue;
-    const SunDepthReading r = readCascade(nearMap, farMap, toSun, p, c);
+    const SunDepthReading r = readCascade(image, nearMap, farMap, toSun, p, c);
     EXPECT_EQ(r.light.w, 1.0) << "particle " << i << " at " << distance << " m";
     held += r.light.w == 1.0;
     // Just above the flat base's middle, and the others' chords from there towards the sun.
@@ -1248,7 +1248,7 @@ TEST(SunDepthMap, TheFarMapCarriesTheDepthOutToTheCutoff) {
     const double exact = bruteTau(others, nearMap, toSun, {glm::dot(point, nearMap.axisU), glm::dot(point, nearMap.axisV)},
                                   glm::dot(point, toSun));
     if (exact < 5.0) continue;  // the diffusion's depths: a thin column's light is the direct beam's
-    const SunDepthReading at = readCascade(nearMap, farMap, toSun, p, point);
+    const SunDepthReading at = readCascade(image, nearMap, farMap, toSun, p, point);
     const double shaded = at.light.y + at.overlap;
     const int region = nearMap.texel_m * nearMap.size * 0.4 > std::max(std::abs(glm::dot(c, nearMap.axisU)), std::abs(glm::dot(c, nearMap.axisV))) ? 0 : 1;
     mapError[region] += std::abs(shaded - exact) / exact;
@@ -1267,6 +1267,47 @@ TEST(SunDepthMap, TheFarMapCarriesTheDepthOutToTheCutoff) {
   EXPECT_LT(mapError[1] / counted[1], kFarError);
   EXPECT_LT(std::abs(mapBias[0] / counted[0]), kBias);
   EXPECT_LT(std::abs(mapBias[1] / counted[1]), kBias);
+  readImage = nullptr;
+}
+
+// Every grid node of every particle (where clouds/light.comp reads the maps) is held by the near
+// map or the far one at full weight, at each preset, for a high and a low sun and a camera on
+// the ground and in the layer, and no reading falls outside the image: the far map's texel
+// (farSunDepthTexel_m) is sized from the cut-off and the largest particle, not from a rounding
+// that happens to leave room. The fourth case, normal with a cut-off of 32 768 m, is one where
+// 2.5 cut-offs are a whole number of 64 m texels: a map sized that way (the first rule) left
+// grid nodes at w 0.971 there.
+TEST(SunDepthMap, EveryParticleIsHeldByTheMapsAtEveryPreset) {
+  for (const char* preset : {"draft", "normal", "high", "normal, 32768 m"}) {
+    CloudSettings s = settings(0.6);
+    const Result<Quality> q = qualityPreset(std::string(preset).substr(0, std::string(preset).find(',')));
+    ASSERT_TRUE(q.ok()) << preset;
+    s.quality = q.value();
+    if (std::string(preset).find(',') != std::string::npos) s.quality.cutoffDistance_m = 32768.0;
+    for (const glm::dvec3 cam : {glm::dvec3(0.0, 2.0, 0.0), glm::dvec3(1234.0, 1800.0, -567.0)})
+      for (const glm::dvec3 toSun : {glm::normalize(glm::dvec3(0.3, 1.7, -0.5)), glm::normalize(glm::dvec3(0.6, 0.09, 0.8))}) {
+        const std::vector<lut::gpu::CloudParticle> ps = buildParticles(s, cam);
+        const SunDepthMap nearMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, kSunDepthTexel_m);
+        const SunDepthMap farMap = computeSunDepthMap(ps, toSun, cam, kSunDepthTexels, farSunDepthTexel_m(s.quality));
+        const std::vector<glm::vec4> image = sunDepthImageTexels(&nearMap, &farMap);
+        readOutside = false;
+        double least = 1.0;
+        int nodes = 0;
+        for (const auto& p : ps) {
+          const glm::dvec3 c(glm::vec3(p.centre_m)), ax(glm::vec3(p.axisX)), ay(glm::vec3(p.axisY)), az(glm::vec3(p.axisZ));
+          const glm::dvec3 radii(p.axisX.w, p.axisY.w, p.axisZ.w);
+          for (int j = 0; j < CLOUD_SUN_GRID; ++j)
+            for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
+              const glm::dvec3 node = sunGridNode(toSun, nearMap.axisU, nearMap.axisV, c, ax, ay, az, radii, double(p.extra.y), i, j);
+              least = std::min(least, readCascade(image, nearMap, farMap, toSun, p, node).light.w);
+              ++nodes;
+            }
+        }
+        EXPECT_EQ(least, 1.0) << preset << ", far texels " << farMap.texel_m << " m, " << nodes << " nodes";
+        EXPECT_FALSE(readOutside) << preset;
+      }
+  }
+  readImage = nullptr;
 }
 
 TEST(SunDepthMap, TheGridBufferHoldsEachParticlesNodesOnce) {

@@ -193,29 +193,17 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     for (int c = 0; c < 4; ++c) shadowHalves[4 * i + size_t(c)] = glm::packHalf1x16(t[c]);
   }
   CUMULUS_TRY(shadowMap_.upload(ctx_, shadowHalves.data(), shadowHalves.size() * sizeof(uint16_t)));
-  // The sun depth maps, near then far, in one image (one empty texel each when there is none: the
-  // binding stays valid).
+  // The sun depth maps, near then far, in one image (sunDepthImageTexels; one empty texel each
+  // when there is none: the binding stays valid).
   if (sunDepth && sunDepthFar && sunDepthFar->size != sunDepth->size)
     return makeError(ErrorKind::InvalidArgument, "the far sun depth map must have as many texels as the near one (" +
                                                      std::to_string(sunDepthFar->size) + " vs " + std::to_string(sunDepth->size) + ")");
   const uint32_t nd = sunDepth ? uint32_t(sunDepth->size) : sunDepthFar ? uint32_t(sunDepthFar->size) : 1u;
   if (!sunDepth_.get() || sunDepth_.extent().width != nd) {
     sunDepth_ = vk::Image();
-    // Each map's upper halves above its lower halves (shaders/lib/sun_depth.glsl); the far map
-    // below the near one.
     CUMULUS_ASSIGN(sunDepth_, vk::Image::create(ctx_, {nd, 4 * nd, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   }
-  const SunDepthTexel empty = sunDepthKnots({});
-  std::vector<glm::vec4> depthTexels;
-  depthTexels.reserve(size_t(4) * nd * nd);
-  for (const SunDepthMap* map : {sunDepth, sunDepthFar}) {
-    if (map) {
-      depthTexels.insert(depthTexels.end(), map->texels.begin(), map->texels.end());
-    } else {
-      depthTexels.insert(depthTexels.end(), size_t(nd) * nd, empty.upper);
-      depthTexels.insert(depthTexels.end(), size_t(nd) * nd, empty.lower);
-    }
-  }
+  const std::vector<glm::vec4> depthTexels = sunDepthImageTexels(sunDepth, sunDepthFar);
   CUMULUS_TRY(sunDepth_.upload(ctx_, depthTexels.data(), depthTexels.size() * sizeof(glm::vec4)));
   const vk::Extent3 shaftSize{std::max(1u, (outputSize.width + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE),
                               std::max(1u, (outputSize.height + CLOUD_SHAFT_DOWNSCALE - 1) / CLOUD_SHAFT_DOWNSCALE), 1};

@@ -77,6 +77,16 @@ Result<Quality> qualityPreset(const std::string& name) {
   return q;
 }
 
+double largestParticleRadius_m(const Quality& q) {
+  double largest = 0.0;
+  for (int ring = 0; ring < q.rings; ++ring) {
+    const double c = q.innerCellSize_m * std::pow(2.0, ring);
+    const int sub = c > q.largestCell_m ? std::min(kMaxSplit, int(std::ceil(c / q.largestCell_m - 1e-9))) : 1;
+    largest = std::max(largest, c / sub);
+  }
+  return kRadiusScale * 0.9 * largest;  // the horizontal radius, the larger of a particle's
+}
+
 double coverageAt(const CloudSettings& s, glm::dvec2 xz) { return CoverageField(s).at(xz); }
 
 double CoverageField::at(glm::dvec2 xz) const { return sample(xz).coverage; }

@@ -27,6 +27,9 @@ struct Quality {
   int downscale = 2;              // particles drawn at 1/downscale of the output resolution (1, 2, 4)
 };
 Result<Quality> qualityPreset(const std::string& name);  // "draft", "normal", "high"
+// An upper bound on any particle's radius (its largest axis) at quality q: of the largest cell
+// or sub-cell its rings have (buildParticles).
+double largestParticleRadius_m(const Quality& q);
 
 // A coverage map over the world: value 0..1 per texel, row 0 at the north edge (-Z), column 0
 // at the west edge (-X), centred on the world origin, extent_m wide (x) and deep (z), repeating

@@ -145,8 +145,31 @@ SunDepthTexel sunDepthKnots(const std::vector<SunChord>& chords) {
   return knotsOf(chords.data(), chords.size(), events);
 }
 
-double farSunDepthTexel_m(double cutoff_m) {
-  return kSunDepthTexel_m * std::ceil(2.5 * cutoff_m / (kSunDepthTexels * kSunDepthTexel_m));
+std::vector<glm::vec4> sunDepthImageTexels(const SunDepthMap* nearMap, const SunDepthMap* farMap) {
+  if (nearMap && farMap && nearMap->size != farMap->size) return {};
+  const size_t n = size_t(nearMap ? nearMap->size : farMap ? farMap->size : 1);
+  const SunDepthTexel empty = sunDepthKnots({});
+  std::vector<glm::vec4> texels;
+  texels.reserve(4 * n * n);
+  for (const SunDepthMap* map : {nearMap, farMap}) {
+    if (map) {
+      texels.insert(texels.end(), map->texels.begin(), map->texels.end());
+    } else {
+      texels.insert(texels.end(), n * n, empty.upper);
+      texels.insert(texels.end(), n * n, empty.lower);
+    }
+  }
+  return texels;
+}
+
+double farSunDepthTexel_m(const Quality& q) {
+  // A map holds a point at full weight 0.1 of its texels in from its edge (sunDepthReadAll's
+  // fade), and the camera's texel is snapped (lightGrid): 0.4 n - 1.5 texels around the camera
+  // at least, taken as 0.4 n - 2. The particles' centres reach a few per cent past the cut-off
+  // (buildParticles keeps a sub-cell whose centre is within it and jitters its particles; in
+  // light space the layer's height adds a little more), and their extent beyond that.
+  const double reach_m = 1.05 * q.cutoffDistance_m + largestParticleRadius_m(q);
+  return kSunDepthTexel_m * std::ceil(reach_m / ((0.4 * kSunDepthTexels - 2.0) * kSunDepthTexel_m));
 }
 
 SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,

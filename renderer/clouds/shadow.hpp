@@ -10,6 +10,8 @@
 
 namespace cumulus::clouds {
 
+struct Quality;  // clouds/field.hpp
+
 // A light-space grid of square texels across the sun's rays.
 struct LightSpaceGrid {
   int size = 0;  // texels per side
@@ -49,19 +51,24 @@ struct SunDepthMap : LightSpaceGrid {
 // The sun depth maps the renderer builds (shaders/lib/sun_depth.glsl, sunDepthCascade): the near
 // one, 256 texels of 64 m, 16 km around the camera (512 of 32 m drew the same picture at 3-4 x
 // the CPU time and upload), and a far one of as many texels, a multiple of 64 m wide, that holds
-// every particle within the cut-off at full weight: a map fades out over its outer tenth, so it
-// is 2.5 cut-offs wide (448 m texels at normal quality). One map of 256 m texels for the whole
-// field read the nearest clouds coarser (their correlation with the Monte Carlo reference 0.80
-// -> 0.72 in the default scene).
+// every particle of quality q at full weight (farSunDepthTexel_m: 448 m texels at normal quality,
+// 384 draft, 704 high). One map of 256 m texels for the whole field read the nearest clouds
+// coarser (their correlation with the Monte Carlo reference 0.80 -> 0.72 in the default scene).
 constexpr int kSunDepthTexels = 256;
 constexpr double kSunDepthTexel_m = 64.0;
-double farSunDepthTexel_m(double cutoff_m);
+double farSunDepthTexel_m(const Quality& q);
 
 // Like computeSunShadowMap (the same snapping); the particles' optical depth is their extinction
 // x kMeanChordDensity (as the light-occlusion walk takes it) along the chord of their ellipsoid
 // above its flat base (which the walk leaves whole).
 SunDepthMap computeSunDepthMap(const std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun,
                                glm::dvec3 cameraPosition_m, int size, double texel_m);
+
+// The texels of the image the particle shaders read both maps from (shaders/lib/sun_depth.glsl,
+// sunDepthMapFrame): as wide as the maps (which must have as many texels; 1 without either),
+// the near map's rows (upper halves, then lower), then the far one's, a missing map's texels
+// empty. Empty when the maps' sizes differ.
+std::vector<glm::vec4> sunDepthImageTexels(const SunDepthMap* nearMap, const SunDepthMap* farMap);
 
 // The knots of one column from its chords (entry and exit coordinates along the sun, extinction),
 // in any order; knots and bottom at -SUN_DEPTH_EMPTY and depth 0 without chords.

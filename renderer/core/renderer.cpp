@@ -196,7 +196,7 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     // shadow map's axes, the near one and the coarser one out to the cut-off. Beyond them the
     // particles keep their per-particle occlusion.
     h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::kSunDepthTexel_m);
-    h.sunDepthFar = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::farSunDepthTexel_m(cut));
+    h.sunDepthFar = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::farSunDepthTexel_m(cs.quality));
     phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);
   }

@@ -67,17 +67,11 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
 }
 
 // The sun depth maps' reading (lib/sun_depth.glsl, sunDepthReadCascade) for a point of particle
-// p: the near map in the image's first rows, the far one below it.
+// p: the near map in the image's first rows, the far one below it (sunDepthMapFrame).
 SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
-  SunDepthFrame nearFrame;
-  nearFrame.toSun = cloudFrame.toSun.xyz;
-  nearFrame.axisU = cloudFrame.shadowAxisU.xyz;
-  nearFrame.axisV = cloudFrame.shadowAxisV.xyz;
-  nearFrame.map = cloudFrame.sunDepth;
-  nearFrame.firstRow = 0;
-  SunDepthFrame farFrame = nearFrame;
-  farFrame.map = cloudFrame.sunDepthFar;
-  farFrame.firstRow = 2 * int(cloudFrame.sunDepthFar.w);  // as many texels as the near map
+  int width = imageSize(sunDepthMap).x;
+  SunDepthFrame nearFrame = sunDepthMapFrame(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, cloudFrame.sunDepth, 0, width);
+  SunDepthFrame farFrame = sunDepthMapFrame(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, cloudFrame.sunDepthFar, 1, width);
   return sunDepthReadCascade(nearFrame, farFrame, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w),
                              p.extra.y, p.centre_m.w * cloudFrame.diffusion.y, point);
 }

@@ -200,6 +200,20 @@ struct SunDepthFrame {
   int firstRow;
 };
 
+// The frame of map `level` (0: the near map, 1: the far one) in the image the renderer uploads
+// (renderer/clouds/shadow.cpp, sunDepthImageTexels): `imageWidth` texels wide, the near map's
+// 2 x imageWidth rows, then the far one's. `map` as SunDepthFrame's (CloudFrameParams sunDepth,
+// sunDepthFar).
+CUMULUS_FN SunDepthFrame sunDepthMapFrame(Vec3 toSun, Vec3 axisU, Vec3 axisV, Vec4 map, int level, int imageWidth) {
+  SunDepthFrame f;
+  f.toSun = toSun;
+  f.axisU = axisU;
+  f.axisV = axisV;
+  f.map = map;
+  f.firstRow = 2 * imageWidth * level;
+  return f;
+}
+
 // What the other particles do to the sunlight at `point` (camera-relative metres) of a particle
 // (centre, unit axes, their radii, flat-base cut in unit-sphere y, `ownSigma` its extinction x
 // the mean chord density, as the map takes it), from the four texels around it:
@@ -289,7 +303,7 @@ CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 ax
 // only beyond both. The far map reaches past the particles' cut-off: without it, the particles
 // beyond the near map's 8 km took their light from the light-occlusion walk at their centres,
 // whose split of the column above and below the centre is not the point's: a wide layer seen
-// from below, whose visible points lie low in its column, read as much as 2 x too bright there
+// from below, whose visible points lie low in its column, read 1.4 x too bright beyond ~6 km
 // against the Monte Carlo reference (README, "Checking the light").
 CUMULUS_FN SunDepthReading sunDepthCascade(SunDepthReading nearReading, SunDepthReading farReading) {
   Real wNear = nearReading.light.w;
