@@ -195,8 +195,9 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
     // The direct sunlight across each particle: the sun depth maps around the camera, on the
     // shadow map's axes, the near one and the coarser one out to the cut-off. Beyond them the
     // particles keep their per-particle occlusion.
-    h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::kSunDepthTexel_m);
-    h.sunDepthFar = clouds::computeSunDepthMap(h.particles, toSun, request.camera.position_m, clouds::kSunDepthTexels, clouds::farSunDepthTexel_m(cs.quality));
+    const glm::dvec3 cam = request.camera.position_m;
+    h.sunDepth = clouds::computeSunDepthMap(h.particles, toSun, cam, clouds::kSunDepthTexels, clouds::kSunDepthTexel_m);
+    h.sunDepthFar = clouds::computeSunDepthMap(h.particles, toSun, cam, clouds::kSunDepthTexels, clouds::farSunDepthTexel_m(cs.quality));
     phases.lap("cpu.sun_depth");
     hostClouds_ = std::move(h);
   }
@@ -229,7 +230,8 @@ Status Renderer::prepareClouds(const RenderRequest& request, const View& view, P
   cf.shafts = glm::vec4(float(shadow.texel_m), float(shadow.size), shafts ? 1.0f : 0.0f, float(kShaftStrength));
   cf.diffusion = glm::vec4(float(clouds::kDiffusionAsymmetry), float(clouds::kMeanChordDensity), 0.0f, 0.0f);
   cf.sunDepth = glm::vec4(float(sunDepth.origin_m.x), float(sunDepth.origin_m.y), float(sunDepth.texel_m), float(sunDepth.size));
-  cf.sunDepthFar = glm::vec4(float(sunDepthFar.origin_m.x), float(sunDepthFar.origin_m.y), float(sunDepthFar.texel_m), float(sunDepthFar.size));
+  cf.sunDepthFar =
+      glm::vec4(float(sunDepthFar.origin_m.x), float(sunDepthFar.origin_m.y), float(sunDepthFar.texel_m), float(sunDepthFar.size));
   const auto blending = request.clouds.blending == "alpha" ? clouds::Blending::Alpha : clouds::Blending::Volume;
   const vk::Extent3 size{uint32_t(view.width), uint32_t(view.height), 1};
   CUMULUS_TRY(cloudPass_->upload(particles, cf, size, cs.quality.downscale, blending, &grid, &shadow, &sunDepth, &sunDepthFar));

@@ -70,8 +70,9 @@ ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLoca
 // p: the near map in the image's first rows, the far one below it (sunDepthMapFrame).
 SunDepthReading sunDepthRead(CloudParticle p, Vec3 point) {
   int width = imageSize(sunDepthMap).x;
-  SunDepthFrame nearFrame = sunDepthMapFrame(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, cloudFrame.sunDepth, 0, width);
-  SunDepthFrame farFrame = sunDepthMapFrame(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, cloudFrame.sunDepthFar, 1, width);
+  Vec3 toSun = cloudFrame.toSun.xyz, axisU = cloudFrame.shadowAxisU.xyz, axisV = cloudFrame.shadowAxisV.xyz;
+  SunDepthFrame nearFrame = sunDepthMapFrame(toSun, axisU, axisV, cloudFrame.sunDepth, 0, width);
+  SunDepthFrame farFrame = sunDepthMapFrame(toSun, axisU, axisV, cloudFrame.sunDepthFar, 1, width);
   return sunDepthReadCascade(nearFrame, farFrame, p.centre_m.xyz, p.axisX.xyz, p.axisY.xyz, p.axisZ.xyz, Vec3(p.axisX.w, p.axisY.w, p.axisZ.w),
                              p.extra.y, p.centre_m.w * cloudFrame.diffusion.y, point);
 }

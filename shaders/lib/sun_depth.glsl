@@ -297,7 +297,7 @@ CUMULUS_FN SunDepthReading sunDepthReadAll(SunDepthFrame f, Vec3 centre, Vec3 ax
   return reading;
 }
 
-// Two maps of the same texel count, the near one finer (renderer/core/renderer.cpp): the near
+// Two maps of the same texel count, the near one finer (renderer/clouds/shadow.hpp): the near
 // map's reading where it holds the point, the far one's where the near one fades out over its
 // outer tenth and beyond, and w = 0 (the particle's own light-occlusion values, sunDepthLight)
 // only beyond both. The far map reaches past the particles' cut-off: without it, the particles
