@@ -1113,16 +1113,16 @@ Vec4 fetchSunDepth(IVec2 t) {
 #include "lib/sun_depth.glsl"
 #undef SUN_DEPTH_HAS_MAP
 
+// Map m's frame as level `level` of an image `width` texels wide (sunDepthMapFrame, as the shaders
+// take CloudFrameParams' sunDepth and sunDepthFar).
+SunDepthFrame frameOf(const SunDepthMap& m, glm::dvec3 toSun, int level, int width) {
+  return sunDepthMapFrame(toSun, m.axisU, m.axisV, glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size)), level, width);
+}
+
 SunDepthReading readWithOverlap(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readMap = &m;
   readImage = nullptr;
-  SunDepthFrame f;
-  f.toSun = toSun;
-  f.axisU = m.axisU;
-  f.axisV = m.axisV;
-  f.map = glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size));
-  f.firstRow = 0;
-  return sunDepthReadAll(f, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
+  return sunDepthReadAll(frameOf(m, toSun, 0, m.size), glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)), glm::dvec3(glm::vec3(p.axisY)),
                          glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w), double(p.extra.y),
                          double(p.centre_m.w) * kMeanChordDensity, point);
 }
@@ -1160,11 +1160,7 @@ SunDepthReading readCascade(const std::vector<glm::vec4>& image, const SunDepthM
                             const lut::gpu::CloudParticle& p, glm::dvec3 point) {
   readImage = &image;
   readWidth = nearMap.size;
-  auto frame = [&](const SunDepthMap& m, int level) {
-    return sunDepthMapFrame(toSun, m.axisU, m.axisV, glm::dvec4(m.origin_m.x, m.origin_m.y, m.texel_m, double(m.size)), level, readWidth);
-  };
-  const SunDepthFrame nearFrame = frame(nearMap, 0), farFrame = frame(farMap, 1);
-  return sunDepthReadCascade(nearFrame, farFrame, glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)),
+  return sunDepthReadCascade(frameOf(nearMap, toSun, 0, readWidth), frameOf(farMap, toSun, 1, readWidth), glm::dvec3(glm::vec3(p.centre_m)), glm::dvec3(glm::vec3(p.axisX)),
                              glm::dvec3(glm::vec3(p.axisY)), glm::dvec3(glm::vec3(p.axisZ)), glm::dvec3(p.axisX.w, p.axisY.w, p.axisZ.w),
                              double(p.extra.y), double(p.centre_m.w) * kMeanChordDensity, point);
 }
