@@ -121,6 +121,55 @@ TEST(GoldenSky, DefaultSceneWithoutClouds) {
   for (float v : img.rgba) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f);
 }
 
+// The horizon is anti-aliased: a pixel it crosses blends ground and sky by the share of the pixel
+// each covers, as the same view rendered at 4 x 4 the resolution and averaged down has it. The
+// camera is rolled 2 degrees so that the horizon crosses the rows at every offset. Drawn by the
+// pixel centre's side alone (before), the horizon went in 1-row steps and a column's pixels there
+// were off by up to 0.38 of the contrast between the sky and the ground (0.085 now).
+TEST(GoldenSky, TheHorizonMatchesASupersampledRender) {
+  RenderRequest req = clearDefault();
+  req.camera.position_m = {0.0, 20.0, 0.0};
+  req.camera.roll_deg = 2.0;
+  req.output.width = 320;
+  req.output.height = 120;
+  const image::FloatImage img = render(req);
+  constexpr int kSuper = 4;
+  RenderRequest fine = req;
+  fine.output.width *= kSuper;
+  fine.output.height *= kSuper;
+  const image::FloatImage big = render(fine);
+  ASSERT_FALSE(img.empty() || big.empty());
+  auto superBlue = [&](int x, int y) {
+    double sum = 0.0;
+    for (int j = 0; j < kSuper; ++j)
+      for (int i = 0; i < kSuper; ++i) sum += big.pixel(kSuper * x + i, kSuper * y + j)[2];
+    return sum / (kSuper * kSuper);
+  };
+  // The error of the pixels around each column's horizon (blue: the grey ground and the blue sky
+  // differ most there), over the contrast between the sky three rows above and the ground three
+  // rows below, summed over the column. What remains is the sky's and the ground's change across
+  // the pixel (each side is read at the pixel's centre) and the 4 x 4 render's own, smaller, error.
+  constexpr double kColumnError = 0.15;
+  double worst = 0.0, sum = 0.0;
+  int columns = 0;
+  for (int x = 0; x < req.output.width; ++x) {
+    int row = -1;
+    for (int y = 3; y + 3 < req.output.height && row < 0; ++y)
+      if (superBlue(x, y - 3) - superBlue(x, y + 3) > 0.0 && img.pixel(x, y + 1)[2] < 0.5 * (superBlue(x, y - 3) + superBlue(x, y + 3))) row = y;
+    ASSERT_GE(row, 0) << "no horizon in column " << x;
+    const double contrast = superBlue(x, row - 3) - superBlue(x, row + 3);
+    ASSERT_GT(contrast, 0.0);
+    double e = 0.0;
+    for (int y = row - 2; y <= row + 2; ++y) e += std::abs(img.pixel(x, y)[2] - superBlue(x, y));
+    worst = std::max(worst, e / contrast);
+    sum += e / contrast;
+    ++columns;
+  }
+  std::printf("horizon against the 4 x 4 supersampled render: per column, largest error %.3f, mean %.3f of the contrast\n", worst,
+              sum / columns);
+  EXPECT_LT(worst, kColumnError);
+}
+
 TEST(GoldenSky, Noon) {
   const image::FloatImage img = render(loadScene("noon"));
   ASSERT_FALSE(img.empty());

@@ -139,7 +139,7 @@ glm::dvec3 skyPixel(const gpu::AtmosphereParams& params, const PrecomputedTables
   b.irradiance = &t.irradiance;
   b.skyView = &skyView;
   TableScope scope(b);
-  return skyRadiance(atm, frame, viewDirection(frame, Vec2(px, py)));
+  return skyRadiance(atm, frame, Vec2(px, py));
 }
 
 glm::dvec3 transmittanceToTopDirect(const gpu::AtmosphereParams& params, double r, double mu, int steps) {

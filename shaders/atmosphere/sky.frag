@@ -8,6 +8,5 @@
 layout(location = 0) out vec4 outColor;
 void main() {
   // gl_FragCoord is at the pixel centre (x + 0.5, y + 0.5) with y = 0 at the top of the image.
-  Vec3 dir = viewDirection(frame, gl_FragCoord.xy);
-  outColor = vec4(skyRadiance(atmosphere, frame, dir), 1.0);
+  outColor = vec4(skyRadiance(atmosphere, frame, gl_FragCoord.xy), 1.0);
 }

@@ -104,7 +104,7 @@ void main() {
   // The sky is evaluated here (the same skyRadiance as the sky pass), not read from a sky
   // image: a cloud frame skips the sky pass and its full-resolution image.
   LowRes lowRes = lowResAt(p, s, min(ground, frame.aerial.x), ground < 3.0e38);
-  Vec3 behind = skyRadiance(atmosphere, frame, dir) * (Vec3(1.0) - lowRes.flatK) + lowRes.flatE;
+  Vec3 behind = skyRadiance(atmosphere, frame, vec2(p) + 0.5) * (Vec3(1.0) - lowRes.flatK) + lowRes.flatE;
   // Light shafts: the air in front of everything scatters less where the clouds shade it. The
   // removal comes from the aerial-perspective volume, whose in-scatter towards a low sun can
   // exceed what the coarser sky-view table put into the pixel; capped at kMaxShaftShare of the

@@ -443,10 +443,11 @@ CUMULUS_FN Vec3 skyViewTexel(AtmosphereParams atm, Real r, Real muSun, IVec2 tex
 #endif
 
 #ifdef ATMO_HAS_SKYVIEW
-// Sky-view lookup: bilinear in azimuth, and in zenith within the sky or the ground half only.
-CUMULUS_FN Vec3 skyViewLookup(AtmosphereParams atm, Real r, Real mu, Real azimuth, bool hitsGround) {
+// Sky-view lookup at view zenith angle theta: bilinear in azimuth, and in zenith within the sky
+// or the ground half only (a direction on the other side of the horizon reads the half's
+// horizon row).
+CUMULUS_FN Vec3 skyViewLookupAt(AtmosphereParams atm, Real r, Real theta, Real azimuth, bool hitsGround) {
   IVec2 size = skyViewSize();
-  Real theta = acos(clampCosine(mu));
   Real x = clamp(azimuth / ATMO_PI, 0.0, 1.0) * Real(size.x - 1);
   Real y = skyViewUnitFromZenith(atm, r, theta, hitsGround) * Real(size.y - 1);
   int half_ = size.y / 2;
@@ -464,6 +465,10 @@ CUMULUS_FN Vec3 skyViewLookup(AtmosphereParams atm, Real r, Real mu, Real azimut
   Vec3 a = mix(fetchSkyView(IVec2(ix0, iy0)), fetchSkyView(IVec2(ix1, iy0)), fx);
   Vec3 b = mix(fetchSkyView(IVec2(ix0, iy1)), fetchSkyView(IVec2(ix1, iy1)), fx);
   return mix(a, b, fy);
+}
+
+CUMULUS_FN Vec3 skyViewLookup(AtmosphereParams atm, Real r, Real mu, Real azimuth, bool hitsGround) {
+  return skyViewLookupAt(atm, r, acos(clampCosine(mu)), azimuth, hitsGround);
 }
 #endif
 
@@ -506,6 +511,25 @@ CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
   return normalize(d);
 }
 
+// How far the view zenith angle runs across pixel `pixel` (radians): the projection of the
+// pixel's square onto the angle's gradient, |d theta / dx| + |d theta / dy| (a straight edge
+// crossing a square pixel covers a share of it that is linear in its offset over that width).
+// `up` is the camera's local vertical.
+CUMULUS_FN Real pixelZenithExtent(SkyFrameParams frame, Vec3 up, Vec2 pixel) {
+  Vec2 ndc = Vec2(2.0 * pixel.x / frame.projection.z - 1.0, 1.0 - 2.0 * pixel.y / frame.projection.w);
+  Vec3 d = Vec3(frame.cameraForward) + Vec3(frame.cameraRight) * (ndc.x * frame.projection.x) +
+           Vec3(frame.cameraUp) * (ndc.y * frame.projection.y);
+  Real len = length(d);
+  Vec3 dir = d / len;
+  Real mu = dot(dir, up);
+  // One pixel's step of the unnormalised ray, across and down the image.
+  Vec3 dx = Vec3(frame.cameraRight) * (2.0 * frame.projection.x / frame.projection.z);
+  Vec3 dy = Vec3(frame.cameraUp) * (-2.0 * frame.projection.y / frame.projection.w);
+  Real dMuX = (dot(dx, up) - mu * dot(dx, dir)) / len;
+  Real dMuY = (dot(dy, up) - mu * dot(dy, dir)) / len;
+  return (abs(dMuX) + abs(dMuY)) / sqrt(max(1.0 - mu * mu, 1e-12));
+}
+
 // Azimuth between the view and the sun around the local vertical, in [0, pi].
 CUMULUS_FN Real azimuthFromSun(Vec3 up, Vec3 dir, Vec3 sunDir) {
   Vec3 a = dir - up * dot(dir, up);
@@ -535,21 +559,28 @@ CUMULUS_FN PointLight lightAtPoint(AtmosphereParams atm, Vec3 world_m, Vec3 sunD
 #endif
 
 #if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_SKYVIEW)
-// Radiance reaching the camera along `dir`: the sky-view table (the air, and the lit ground on
-// the rows below the horizon) plus the sun disk.
-CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec3 dir) {
+// Radiance reaching the camera through pixel `pixel` (its centre, row 0 at the top): the
+// sky-view table (the air, and the lit ground on the rows below the horizon) plus the sun disk.
+// The horizon, the one sharp edge of the sky, is anti-aliased: a pixel it crosses takes the
+// ground's and the sky's radiance in proportion to the share of the pixel each covers
+// (pixelZenithExtent), where the pixel centre's side alone drew the horizon's curve in 1-pixel
+// steps. The sun disk is on the sky's share.
+CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec2 pixel) {
+  Vec3 dir = viewDirection(frame, pixel);
   Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
   Real r = length(cam);
   Vec3 up = cam / r;
   Vec3 sunDir = Vec3(frame.sunDirection);
   Real mu = dot(dir, up);
-  bool hitsGround = rayIntersectsGround(atm, r, mu);
-  Vec3 L = skyViewLookup(atm, r, mu, azimuthFromSun(up, dir, sunDir), hitsGround);
-  if (!hitsGround) {
-    Vec3 disk = sunDiskRadiance(atm, dot(dir, sunDir));
-    // Only the few pixels on the disk pay for the transmittance lookup.
-    if (disk.x > 0.0) L += disk * transmittanceToTop(atm, r, mu);
-  }
+  Real theta = acos(clampCosine(mu));
+  Real azimuth = azimuthFromSun(up, dir, sunDir);
+  Real thetaH = horizonZenithAngle(atm, r);
+  Real groundShare = clamp(0.5 + (theta - thetaH) / max(pixelZenithExtent(frame, up, pixel), 1e-9), 0.0, 1.0);
+  Vec3 L = mix(skyViewLookupAt(atm, r, theta, azimuth, false), skyViewLookupAt(atm, r, theta, azimuth, true), groundShare);
+  Vec3 disk = sunDiskRadiance(atm, dot(dir, sunDir));
+  // Only the few pixels on the disk pay for the transmittance lookup (along the disk's side of
+  // the horizon: a ray through the ground has none).
+  if (disk.x > 0.0 && groundShare < 1.0) L += disk * ((1.0 - groundShare) * transmittanceToTop(atm, r, max(mu, cos(thetaH))));
   return L;
 }
 #endif
