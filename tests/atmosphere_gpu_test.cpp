@@ -155,27 +155,17 @@ TEST_F(AtmosphereGpu, PerFrameTablesAndSkyMatchReference) {
     ref::PrecomputedTables gpuTables{readTable(atm_->transmittance()), readTable(atm_->multiscatter()),
                                      readTable(atm_->irradiance())};
     const ref::Table image = readTable(*target);
-    const auto atmD = ref::widen(params_);
-    const auto frameD = ref::widen(frame);
-    const glm::dvec3 cam = ref::planetPosition(atmD, glm::dvec3(frameD.cameraPosition_m));
-    const double r = glm::length(cam);
-    const double muHorizon = -std::sqrt(std::max(r * r - double(atmD.bottomRadius_m) * atmD.bottomRadius_m, 0.0)) / r;
     double worst = 0.0;
-    int skipped = 0;
+    // Every pixel, those the horizon crosses too: anti-aliased, they blend the ground and the sky
+    // by a share that float and double compute alike (where the pixel centre's side alone
+    // decided, a ray grazing the horizon could hit the ground in float and miss it in double).
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
-        const glm::dvec3 dir = ref::viewDirection(frameD, glm::dvec2(x + 0.5, y + 0.5));
-        // A ray grazing the horizon may hit the ground in float and miss it in double.
-        if (std::abs(glm::dot(dir, cam / r) - muHorizon) < 1e-5) {
-          ++skipped;
-          continue;
-        }
         const glm::dvec3 expected = ref::skyPixel(params_, gpuTables, gpuSkyView, frame, x + 0.5, y + 0.5);
         for (int ch = 0; ch < 3; ++ch)
           worst = std::max(worst, std::abs(image.at(x, y)[ch] - expected[ch]) / std::max(expected[ch], 1e-6));
       }
     EXPECT_LT(worst, kScatteringTolerance);
-    EXPECT_LT(skipped, w) << "at most one row of pixels straddles the horizon";
   }
 }
 

@@ -123,51 +123,76 @@ TEST(GoldenSky, DefaultSceneWithoutClouds) {
 
 // The horizon is anti-aliased: a pixel it crosses blends ground and sky by the share of the pixel
 // each covers, as the same view rendered at 4 x 4 the resolution and averaged down has it. The
-// camera is rolled 2 degrees so that the horizon crosses the rows at every offset. Drawn by the
-// pixel centre's side alone (before), the horizon went in 1-row steps and a column's pixels there
-// were off by up to 0.38 of the contrast between the sky and the ground (0.085 now).
+// camera is rolled so that the horizon crosses the rows at every offset: 2 degrees, and 40, where
+// a share taken as linear over the pixel's width in zenith angle is off by up to 1/8 of a pixel.
+// Largest column errors (below): 0.085 and 0.076 now; 0.086 and 0.163 with that linear share;
+// 0.39 and 0.39 drawn by the pixel centre's side alone (before), the horizon in 1-row steps.
 TEST(GoldenSky, TheHorizonMatchesASupersampledRender) {
-  RenderRequest req = clearDefault();
-  req.camera.position_m = {0.0, 20.0, 0.0};
-  req.camera.roll_deg = 2.0;
-  req.output.width = 320;
-  req.output.height = 120;
-  const image::FloatImage img = render(req);
-  constexpr int kSuper = 4;
-  RenderRequest fine = req;
-  fine.output.width *= kSuper;
-  fine.output.height *= kSuper;
-  const image::FloatImage big = render(fine);
-  ASSERT_FALSE(img.empty() || big.empty());
-  auto superBlue = [&](int x, int y) {
-    double sum = 0.0;
-    for (int j = 0; j < kSuper; ++j)
-      for (int i = 0; i < kSuper; ++i) sum += big.pixel(kSuper * x + i, kSuper * y + j)[2];
-    return sum / (kSuper * kSuper);
-  };
-  // The error of the pixels around each column's horizon (blue: the grey ground and the blue sky
-  // differ most there), over the contrast between the sky three rows above and the ground three
-  // rows below, summed over the column. What remains is the sky's and the ground's change across
-  // the pixel (each side is read at the pixel's centre) and the 4 x 4 render's own, smaller, error.
-  constexpr double kColumnError = 0.15;
-  double worst = 0.0, sum = 0.0;
-  int columns = 0;
-  for (int x = 0; x < req.output.width; ++x) {
-    int row = -1;
-    for (int y = 3; y + 3 < req.output.height && row < 0; ++y)
-      if (superBlue(x, y - 3) - superBlue(x, y + 3) > 0.0 && img.pixel(x, y + 1)[2] < 0.5 * (superBlue(x, y - 3) + superBlue(x, y + 3))) row = y;
-    ASSERT_GE(row, 0) << "no horizon in column " << x;
-    const double contrast = superBlue(x, row - 3) - superBlue(x, row + 3);
-    ASSERT_GT(contrast, 0.0);
-    double e = 0.0;
-    for (int y = row - 2; y <= row + 2; ++y) e += std::abs(img.pixel(x, y)[2] - superBlue(x, y));
-    worst = std::max(worst, e / contrast);
-    sum += e / contrast;
-    ++columns;
+  for (double roll : {2.0, 40.0}) {
+    RenderRequest req = clearDefault();
+    req.camera.position_m = {0.0, 20.0, 0.0};
+    req.camera.roll_deg = roll;
+    req.output.width = 320;
+    req.output.height = 120;
+    const image::FloatImage img = render(req);
+    constexpr int kSuper = 4;
+    RenderRequest fine = req;
+    fine.output.width *= kSuper;
+    fine.output.height *= kSuper;
+    const image::FloatImage big = render(fine);
+    ASSERT_FALSE(img.empty() || big.empty());
+    auto superBlue = [&](int x, int y) {
+      double sum = 0.0;
+      for (int j = 0; j < kSuper; ++j)
+        for (int i = 0; i < kSuper; ++i) sum += big.pixel(kSuper * x + i, kSuper * y + j)[2];
+      return sum / (kSuper * kSuper);
+    };
+    // Where each column's centre line crosses the horizon, from the camera's frame: the row
+    // whose rays' zenith cosine passes the horizon's.
+    const auto frame = Renderer::frameParams(req);
+    const glm::dvec3 cam = glm::dvec3(req.camera.position_m) + glm::dvec3(0.0, req.atmosphere.planetRadius_m, 0.0);
+    const double sinHorizon = req.atmosphere.planetRadius_m / glm::length(cam);
+    const double muHorizon = -std::sqrt(1.0 - sinHorizon * sinHorizon);
+    auto muAt = [&](double x, double y) {
+      const double ndcX = 2.0 * x / req.output.width - 1.0, ndcY = 1.0 - 2.0 * y / req.output.height;
+      const glm::dvec3 d = glm::dvec3(glm::vec3(frame.cameraForward)) +
+                           glm::dvec3(glm::vec3(frame.cameraRight)) * (ndcX * frame.projection.x) +
+                           glm::dvec3(glm::vec3(frame.cameraUp)) * (ndcY * frame.projection.y);
+      return glm::dot(glm::normalize(d), glm::normalize(cam));
+    };
+    // The error of the pixels around each column's horizon (blue: the grey ground and the blue
+    // sky differ most there), over the contrast between the sky above and the ground below the
+    // band, summed over the column. What remains is the sky's and the ground's change across
+    // the pixel (each side is read at the pixel's centre) and the 4 x 4 render's own, smaller,
+    // error.
+    constexpr double kColumnError = 0.15;
+    const int band = roll > 10.0 ? 3 : 2;  // rows either side: the steeper horizon crosses more
+    double worst = 0.0, sum = 0.0;
+    int columns = 0;
+    for (int x = 0; x < req.output.width; ++x) {
+      double lo = 0.0, hi = req.output.height;
+      if ((muAt(x + 0.5, lo) > muHorizon) == (muAt(x + 0.5, hi) > muHorizon)) continue;  // not in this column
+      for (int i = 0; i < 60; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        ((muAt(x + 0.5, mid) > muHorizon) == (muAt(x + 0.5, 0.0) > muHorizon) ? lo : hi) = mid;
+      }
+      const int row = int(0.5 * (lo + hi));
+      if (row - band - 1 < 0 || row + band + 1 >= req.output.height) continue;
+      const double above = superBlue(x, row - band - 1), below = superBlue(x, row + band + 1);
+      const double contrast = std::abs(above - below);
+      ASSERT_GT(contrast, 0.05 * above) << "roll " << roll << ", column " << x;
+      double e = 0.0;
+      for (int y = row - band; y <= row + band; ++y) e += std::abs(img.pixel(x, y)[2] - superBlue(x, y));
+      worst = std::max(worst, e / contrast);
+      sum += e / contrast;
+      ++columns;
+    }
+    ASSERT_GT(columns, 100) << "roll " << roll;  // at 40 degrees the horizon leaves the frame at the top and bottom
+    std::printf("horizon rolled %.0f degrees against the 4 x 4 supersampled render: per column, largest error %.3f, mean %.3f of the "
+                "contrast (%d columns)\n",
+                roll, worst, sum / columns, columns);
+    EXPECT_LT(worst, kColumnError) << "roll " << roll;
   }
-  std::printf("horizon against the 4 x 4 supersampled render: per column, largest error %.3f, mean %.3f of the contrast\n", worst,
-              sum / columns);
-  EXPECT_LT(worst, kColumnError);
 }
 
 TEST(GoldenSky, Noon) {

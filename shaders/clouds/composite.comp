@@ -10,8 +10,9 @@
 // interpolate without dark or bright fringes.
 //
 // The distant flat cloud layer (clouds/shafts.comp) arrives at 1/4 resolution as K and E,
-// behind = sky x (1 - K) + E, upsampled from the taps on the same side of the horizon as the
-// pixel (the layer is smooth; the horizon is the one sharp edge in it).
+// behind = sky x (1 - K) + E, upsampled for each side of the horizon from the taps on that side
+// (the layer is smooth; the horizon is the one sharp edge in it), and the two sides are blended
+// by the share of the pixel each covers, as the sky's are (skyRadianceSides).
 #include "shared/prelude.h"
 #include "shared/atmosphere_constants.h"
 #include "shared/atmosphere_types.h"
@@ -44,13 +45,13 @@ layout(push_constant) uniform Push { uint hasDepth; } push;
 // taps: the in-scatter the clouds' shadow removes, over the taps whose marched distance is not
 // much longer than this pixel's (`reach`: at the horizon a sky tap's 32 km of air must not
 // darken the ground below it, a few km; a sky pixel rejects none), and the flat layer's K and
-// E, over the taps on this pixel's side of the horizon.
+// E on each side of the horizon, over the taps on that side.
 const Real kMaxShaftShare = 0.5;
 
 struct LowRes {
-  Vec3 shafts, flatK, flatE;
+  Vec3 shafts, flatK, flatE, groundFlatK, groundFlatE;
 };
-LowRes lowResAt(ivec2 p, ivec2 s, Real reach, bool hitsGround) {
+LowRes lowResAt(ivec2 p, ivec2 s, Real reach) {
   ivec2 low = imageSize(shaftImage);
   vec2 t = (vec2(p) + 0.5) / vec2(s) * vec2(low) - 0.5;
   ivec2 i0 = ivec2(floor(t));
@@ -59,7 +60,9 @@ LowRes lowResAt(ivec2 p, ivec2 s, Real reach, bool hitsGround) {
   r.shafts = Vec3(0.0);
   r.flatK = Vec3(0.0);
   r.flatE = Vec3(0.0);
-  Real shaftWeights = 0.0, flatWeights = 0.0;
+  r.groundFlatK = Vec3(0.0);
+  r.groundFlatE = Vec3(0.0);
+  Real shaftWeights = 0.0, flatWeights = 0.0, groundFlatWeights = 0.0;
   for (int k = 0; k < 4; ++k) {
     ivec2 o = ivec2(k & 1, k >> 1);
     ivec2 q = clamp(i0 + o, ivec2(0), low - 1);
@@ -68,15 +71,22 @@ LowRes lowResAt(ivec2 p, ivec2 s, Real reach, bool hitsGround) {
     float ws = tap.a > 1.25 * reach + 100.0 ? 1e-3 * w : w;
     r.shafts += ws * tap.rgb;
     shaftWeights += ws;
-    vec4 k4 = imageLoad(flatK, q);
-    float wf = (k4.a > 0.5) != hitsGround ? 1e-3 * w : w;
+    vec4 k4 = imageLoad(flatK, q);  // a > 0.5: a tap on the ground
+    vec3 e = imageLoad(flatE, q).rgb;
+    float wf = k4.a > 0.5 ? 1e-3 * w : w;
+    float wg = k4.a > 0.5 ? w : 1e-3 * w;
     r.flatK += wf * k4.rgb;
-    r.flatE += wf * imageLoad(flatE, q).rgb;
+    r.flatE += wf * e;
     flatWeights += wf;
+    r.groundFlatK += wg * k4.rgb;
+    r.groundFlatE += wg * e;
+    groundFlatWeights += wg;
   }
   r.shafts /= max(shaftWeights, 1e-9);
   r.flatK /= max(flatWeights, 1e-9);
   r.flatE /= max(flatWeights, 1e-9);
+  r.groundFlatK /= max(groundFlatWeights, 1e-9);
+  r.groundFlatE /= max(groundFlatWeights, 1e-9);
   return r;
 }
 
@@ -103,8 +113,10 @@ void main() {
   }
   // The sky is evaluated here (the same skyRadiance as the sky pass), not read from a sky
   // image: a cloud frame skips the sky pass and its full-resolution image.
-  LowRes lowRes = lowResAt(p, s, min(ground, frame.aerial.x), ground < 3.0e38);
-  Vec3 behind = skyRadiance(atmosphere, frame, vec2(p) + 0.5) * (Vec3(1.0) - lowRes.flatK) + lowRes.flatE;
+  LowRes lowRes = lowResAt(p, s, min(ground, frame.aerial.x));
+  SkySides sides = skyRadianceSides(atmosphere, frame, vec2(p) + 0.5);
+  Vec3 behind = mix(sides.sky * (Vec3(1.0) - lowRes.flatK) + lowRes.flatE,
+                    sides.ground * (Vec3(1.0) - lowRes.groundFlatK) + lowRes.groundFlatE, sides.groundShare);
   // Light shafts: the air in front of everything scatters less where the clouds shade it. The
   // removal comes from the aerial-perspective volume, whose in-scatter towards a low sun can
   // exceed what the coarser sky-view table put into the pixel; capped at kMaxShaftShare of the

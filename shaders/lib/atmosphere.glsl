@@ -443,10 +443,19 @@ CUMULUS_FN Vec3 skyViewTexel(AtmosphereParams atm, Real r, Real muSun, IVec2 tex
 #endif
 
 #ifdef ATMO_HAS_SKYVIEW
-// Sky-view lookup at view zenith angle theta: bilinear in azimuth, and in zenith within the sky
-// or the ground half only (a direction on the other side of the horizon reads the half's
-// horizon row).
-CUMULUS_FN Vec3 skyViewLookupAt(AtmosphereParams atm, Real r, Real theta, Real azimuth, bool hitsGround) {
+// The table on both sides of the horizon for a pixel the ground covers `groundShare` of
+// (pixelGroundShare), its centre at view zenith angle theta on the side hitsGround says:
+// bilinear in azimuth and, within the centre's half, in zenith; the other half at its horizon row
+// (the ground's last row or the sky's first, each within 2e-4 rad of the horizon). Six fetches,
+// where two lookups would take eight (lavapipe pays for them at every pixel). Both halves at
+// their horizon rows for a pixel the horizon crosses were 2.6 x further from a 4 x 4
+// supersampled render (GoldenSky.TheHorizonMatchesASupersampledRender: 0.22 against 0.085).
+struct SkySides {
+  Vec3 sky;
+  Vec3 ground;
+  Real groundShare;
+};
+CUMULUS_FN SkySides skyViewSides(AtmosphereParams atm, Real r, Real theta, Real azimuth, bool hitsGround, Real groundShare) {
   IVec2 size = skyViewSize();
   Real x = clamp(azimuth / ATMO_PI, 0.0, 1.0) * Real(size.x - 1);
   Real y = skyViewUnitFromZenith(atm, r, theta, hitsGround) * Real(size.y - 1);
@@ -464,11 +473,19 @@ CUMULUS_FN Vec3 skyViewLookupAt(AtmosphereParams atm, Real r, Real theta, Real a
   if (hitsGround) iy1 = min(iy1, half_ - 1);
   Vec3 a = mix(fetchSkyView(IVec2(ix0, iy0)), fetchSkyView(IVec2(ix1, iy0)), fx);
   Vec3 b = mix(fetchSkyView(IVec2(ix0, iy1)), fetchSkyView(IVec2(ix1, iy1)), fx);
-  return mix(a, b, fy);
+  int otherRow = hitsGround ? half_ : half_ - 1;
+  Vec3 other = mix(fetchSkyView(IVec2(ix0, otherRow)), fetchSkyView(IVec2(ix1, otherRow)), fx);
+  SkySides sides;
+  sides.sky = hitsGround ? other : mix(a, b, fy);
+  sides.ground = hitsGround ? mix(a, b, fy) : other;
+  sides.groundShare = groundShare;
+  return sides;
 }
 
+// Sky-view lookup: bilinear in azimuth, and in zenith within the sky or the ground half only.
 CUMULUS_FN Vec3 skyViewLookup(AtmosphereParams atm, Real r, Real mu, Real azimuth, bool hitsGround) {
-  return skyViewLookupAt(atm, r, acos(clampCosine(mu)), azimuth, hitsGround);
+  SkySides s = skyViewSides(atm, r, acos(clampCosine(mu)), azimuth, hitsGround, hitsGround ? 1.0 : 0.0);
+  return hitsGround ? s.ground : s.sky;
 }
 #endif
 
@@ -511,23 +528,30 @@ CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
   return normalize(d);
 }
 
-// How far the view zenith angle runs across pixel `pixel` (radians): the projection of the
-// pixel's square onto the angle's gradient, |d theta / dx| + |d theta / dy| (a straight edge
-// crossing a square pixel covers a share of it that is linear in its offset over that width).
-// `up` is the camera's local vertical.
-CUMULUS_FN Real pixelZenithExtent(SkyFrameParams frame, Vec3 up, Vec2 pixel) {
-  Vec2 ndc = Vec2(2.0 * pixel.x / frame.projection.z - 1.0, 1.0 - 2.0 * pixel.y / frame.projection.w);
-  Vec3 d = Vec3(frame.cameraForward) + Vec3(frame.cameraRight) * (ndc.x * frame.projection.x) +
-           Vec3(frame.cameraUp) * (ndc.y * frame.projection.y);
-  Real len = length(d);
-  Vec3 dir = d / len;
+// The share of the pixel whose centre's ray is `dir` (viewDirection) that the ground covers, for
+// the camera's local vertical `up`, t the centre's view zenith angle minus the horizon's. Across the pixel's square
+// the view zenith angle is taken as linear, theta_centre + gx u + gy v (u, v in [-1/2, 1/2], gx
+// and gy its changes over one pixel across and down the image), so the share is the
+// distribution function of the sum of two uniform variables of widths gx and gy at
+// theta_centre - thetaH: a trapezoid's, quadratic at its ends and linear between.
+CUMULUS_FN Real pixelGroundShare(SkyFrameParams frame, Vec3 up, Vec3 dir, Real t) {
+  // viewDirection's unnormalised ray is forward + right x + up y: dot(dir, forward) = 1 / |ray|.
+  Real len = 1.0 / max(dot(dir, Vec3(frame.cameraForward)), 1e-6);
   Real mu = dot(dir, up);
-  // One pixel's step of the unnormalised ray, across and down the image.
+  // One pixel's step of the unnormalised ray, across and down the image, and what it does to the
+  // zenith angle (d theta = -d mu / sin theta; only the magnitudes matter).
   Vec3 dx = Vec3(frame.cameraRight) * (2.0 * frame.projection.x / frame.projection.z);
   Vec3 dy = Vec3(frame.cameraUp) * (-2.0 * frame.projection.y / frame.projection.w);
-  Real dMuX = (dot(dx, up) - mu * dot(dx, dir)) / len;
-  Real dMuY = (dot(dy, up) - mu * dot(dy, dir)) / len;
-  return (abs(dMuX) + abs(dMuY)) / sqrt(max(1.0 - mu * mu, 1e-12));
+  Real sinTheta = sqrt(max(1.0 - mu * mu, 1e-12));
+  Real gx = abs(dot(dx, up) - mu * dot(dx, dir)) / (len * sinTheta);
+  Real gy = abs(dot(dy, up) - mu * dot(dy, dir)) / (len * sinTheta);
+  Real a = min(gx, gy);
+  Real b = max(max(gx, gy), 1e-12);
+  // The distribution at -|t|, from the left end of the trapezoid's support: its rising end
+  // (width a), then its flat middle.
+  Real x = 0.5 * (a + b) - abs(t);
+  Real below = x <= 0.0 ? 0.0 : x <= a ? x * x / max(2.0 * a * b, 1e-30) : 0.5 * a / b + (x - a) / b;
+  return t >= 0.0 ? 1.0 - below : below;
 }
 
 // Azimuth between the view and the sun around the local vertical, in [0, pi].
@@ -559,13 +583,12 @@ CUMULUS_FN PointLight lightAtPoint(AtmosphereParams atm, Vec3 world_m, Vec3 sunD
 #endif
 
 #if defined(ATMO_HAS_TRANSMITTANCE) && defined(ATMO_HAS_SKYVIEW)
-// Radiance reaching the camera through pixel `pixel` (its centre, row 0 at the top): the
-// sky-view table (the air, and the lit ground on the rows below the horizon) plus the sun disk.
-// The horizon, the one sharp edge of the sky, is anti-aliased: a pixel it crosses takes the
-// ground's and the sky's radiance in proportion to the share of the pixel each covers
-// (pixelZenithExtent), where the pixel centre's side alone drew the horizon's curve in 1-pixel
-// steps. The sun disk is on the sky's share.
-CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec2 pixel) {
+// Radiance reaching the camera through pixel `pixel` (its centre, row 0 at the top), on each side
+// of the horizon: the sky-view table's sky half plus the sun disk, its ground half (the air, and
+// the lit ground through it), and the share of the pixel the ground covers (pixelGroundShare,
+// skyViewSides). The horizon, the one sharp edge of the sky, is so anti-aliased: by the pixel
+// centre's side alone it drew the horizon's curve in 1-pixel steps.
+CUMULUS_FN SkySides skyRadianceSides(AtmosphereParams atm, SkyFrameParams frame, Vec2 pixel) {
   Vec3 dir = viewDirection(frame, pixel);
   Vec3 cam = planetPosition(atm, Vec3(frame.cameraPosition_m));
   Real r = length(cam);
@@ -573,15 +596,20 @@ CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec2 pix
   Vec3 sunDir = Vec3(frame.sunDirection);
   Real mu = dot(dir, up);
   Real theta = acos(clampCosine(mu));
-  Real azimuth = azimuthFromSun(up, dir, sunDir);
   Real thetaH = horizonZenithAngle(atm, r);
-  Real groundShare = clamp(0.5 + (theta - thetaH) / max(pixelZenithExtent(frame, up, pixel), 1e-9), 0.0, 1.0);
-  Vec3 L = mix(skyViewLookupAt(atm, r, theta, azimuth, false), skyViewLookupAt(atm, r, theta, azimuth, true), groundShare);
+  SkySides s = skyViewSides(atm, r, theta, azimuthFromSun(up, dir, sunDir), theta > thetaH,
+                            pixelGroundShare(frame, up, dir, theta - thetaH));
   Vec3 disk = sunDiskRadiance(atm, dot(dir, sunDir));
-  // Only the few pixels on the disk pay for the transmittance lookup (along the disk's side of
-  // the horizon: a ray through the ground has none).
-  if (disk.x > 0.0 && groundShare < 1.0) L += disk * ((1.0 - groundShare) * transmittanceToTop(atm, r, max(mu, cos(thetaH))));
-  return L;
+  // Only the few pixels on the disk pay for the transmittance lookup (along the grazing ray where
+  // the pixel centre's ray meets the ground).
+  if (disk.x > 0.0 && s.groundShare < 1.0) s.sky += disk * transmittanceToTop(atm, r, max(mu, cos(thetaH)));
+  return s;
+}
+
+// The radiance through the whole pixel: each side by its share.
+CUMULUS_FN Vec3 skyRadiance(AtmosphereParams atm, SkyFrameParams frame, Vec2 pixel) {
+  SkySides s = skyRadianceSides(atm, frame, pixel);
+  return mix(s.sky, s.ground, s.groundShare);
 }
 #endif
 
