@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -534,7 +535,11 @@ TEST_F(Cli, BenchPrintsMediansForTheSky) {
     EXPECT_TRUE(contains(r.out, "serial pass timing")) << r.describe();
   }
   EXPECT_TRUE(contains(r.out, "atmosphere.sky")) << r.describe();
-  EXPECT_TRUE(contains(r.out, "whole render")) << r.describe();
+  EXPECT_TRUE(contains(r.out, "whole render (wall, median)")) << r.describe();
+  // The process's CPU time per render: a positive number of milliseconds.
+  const size_t at = r.out.find("whole render (CPU, median)");
+  ASSERT_NE(at, std::string::npos) << r.describe();
+  EXPECT_GT(std::atof(r.out.c_str() + at + std::strlen("whole render (CPU, median)")), 0.0) << r.describe();
 }
 
 TEST_F(Cli, InfoShowsTheChosenDevice) {

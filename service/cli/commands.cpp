@@ -13,6 +13,7 @@
 #include <tuple>
 #include <cmath>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "atmosphere/reference.hpp"
@@ -259,13 +260,26 @@ struct Timing {
   std::vector<std::string> order;                      // passes in recording order
   std::map<std::string, std::vector<double>> passMs;  // device time per pass, per render
   std::vector<double> wallMs;                          // whole renders, the one-off precompute excluded
+  std::vector<double> cpuMs;                           // the process's CPU time over each of those renders
 };
+
+// CPU time this process has used, all its threads (the device's too, on a CPU device such as
+// lavapipe), user and system, in milliseconds. On a shared machine the wall time of a render
+// also holds the time other work kept its threads waiting; the CPU time mostly does not, so
+// ratios of it between two builds hold better from one run to the next.
+double processCpuMs() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0.0;
+  auto ms = [](const timeval& t) { return double(t.tv_sec) * 1e3 + double(t.tv_usec) * 1e-3; };
+  return ms(u.ru_utime) + ms(u.ru_stime);
+}
 
 Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat, Result<RenderOutput>* last,
                    bool progress = false) {
   Timing t;
   for (int i = 0; i < repeat; ++i) {
     ProgressBar bar(progress);
+    const double cpuStart = processCpuMs();
     *last = renderer.render(request, [&](int done, int total) {
       bar.update(done, total);
       return true;
@@ -276,8 +290,10 @@ Timing timeRenders(Renderer& renderer, const RenderRequest& request, int repeat,
     if (out.precompute.computed)
       std::fprintf(stderr, "cumulus: computed the atmosphere tables in %.0f ms%s\n", out.precompute.wall_ms,
                    renderer.cache() ? (" (cached in " + renderer.cache()->dir().string() + ")").c_str() : "");
-    else
+    else {
       t.wallMs.push_back(out.wall_ms);
+      t.cpuMs.push_back(processCpuMs() - cpuStart);
+    }
     for (const auto& p : out.passes) {
       if (!t.passMs.count(p.name)) t.order.push_back(p.name);
       t.passMs[p.name].push_back(p.ms);
@@ -305,6 +321,7 @@ void printTiming(const Timing& t, const RenderRequest& request, int repeat, cons
     if (name.rfind("cpu.", 0) == 0 || name.rfind("wall.", 0) == 0)
       std::printf("  %-28s %9.3f ms\n", name.c_str(), median(t.passMs.at(name)));
   if (!t.wallMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (wall, median)", median(t.wallMs));
+  if (!t.cpuMs.empty()) std::printf("  %-28s %9.3f ms\n", "whole render (CPU, median)", median(t.cpuMs));
 }
 
 // Named benchmark scenes: the clear sky and the cloud layer at several coverages.
