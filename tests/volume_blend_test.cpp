@@ -16,9 +16,10 @@ using test::Segment;
 // exact, so what remains is rounding.
 constexpr int kMarchSteps = 20000;
 constexpr double kExactTolerance = 1e-6;
-// Three random overlapping particles (seed 5, 300 triples): worst error measured 0.235 of the
-// largest source with volume-aware blending, 0.54 with alpha blending; mean in the test output.
-constexpr double kThreeParticleTolerance = 0.3;
+// Three random overlapping particles (seed 5, 300 triples): worst error measured 0.052 of the
+// largest source with volume-aware blending (0.235 with the merged layer homogenised in one part),
+// 0.54 with alpha blending; mean in the test output.
+constexpr double kThreeParticleTolerance = 0.1;
 
 ref::VolumeLayer layerOf(const Segment& s) {
   const double tau = s.sigma * (s.back_m - s.front_m);
@@ -91,7 +92,9 @@ TEST(VolumeBlend, MergeIsSymmetricAndConservesOpticalDepth) {
   lut::Pcg32 rng(11);
   for (int i = 0; i < 200; ++i) {
     Segment a = randomSegment(rng), b = randomSegment(rng);
-    b.front_m = a.front_m + 0.5 * (a.back_m - a.front_m);  // overlapping
+    const double length_m = b.back_m - b.front_m;
+    b.front_m = a.front_m + 0.5 * (a.back_m - a.front_m);  // overlapping (moved whole: a segment's front stays before its back)
+    b.back_m = b.front_m + length_m;
     const ref::VolumeLayer ab = ref::vbMerge(layerOf(a), layerOf(b)), ba = ref::vbMerge(layerOf(b), layerOf(a));
     EXPECT_NEAR(ab.radiance.x, ba.radiance.x, 1e-12);
     EXPECT_DOUBLE_EQ(ab.tau, layerOf(a).tau + layerOf(b).tau);
@@ -106,7 +109,7 @@ TEST(VolumeBlend, MergeIsSymmetricAndConservesOpticalDepth) {
 }
 
 TEST(VolumeBlend, ThreeParticlesStayCloseToTheMarch) {
-  // Beyond two, a merged layer is re-homogenised (the method's approximation): measured, not exact.
+  // Beyond two, a merged layer keeps one source and two parts of extinction (the approximation): measured, not exact.
   lut::Pcg32 rng(5);
   double worst = 0.0, worstAlpha = 0.0, sum = 0.0, sumAlpha = 0.0;
   for (int i = 0; i < 300; ++i) {
@@ -124,6 +127,32 @@ TEST(VolumeBlend, ThreeParticlesStayCloseToTheMarch) {
   EXPECT_LT(worst, worstAlpha);
   std::printf("three particles, error / largest source: worst %.4f mean %.4f (volume-aware), worst %.4f mean %.4f (alpha)\n",
               worst, sum / 300.0, worstAlpha, sumAlpha / 300.0);
+}
+
+// Fog around the camera (the case the paper's method left out): a far, dense particle, then the
+// particles around the camera, all starting at the camera, arriving back to front. As the first
+// of them ends just short of the far one (committing it behind) or just reaches it (merging),
+// the picture should not jump. A merged layer homogenised over the whole union gave the far
+// particle's optical depth to the fog in front, outweighing the fog particles that merged after
+// it: with the layer in one part, a jump of 0.23 of the largest source where the first one's end
+// crosses the far one's front, and as much off the march. With its front part kept apart, 0.052
+// and 0.052 (what is left: the merged layer's one source).
+TEST(VolumeBlend, FogAroundTheCameraIsContinuousAndNearTheMarch) {
+  constexpr double kFogJump = 0.08, kFogError = 0.08;
+  const Segment far{300.0, 1000.0, 0.1, 3.0};
+  double worstJump = 0.0, worstError = 0.0, previous = -1.0;
+  for (double reach = 280.0; reach <= 320.0; reach += 0.5) {
+    const std::vector<Segment> s = {far, {0.0, reach, 0.004, 1.0}, {0.0, 310.0, 0.006, 0.6}, {0.0, 290.0, 0.005, 0.8}};
+    const double scale = 3.0;
+    const double r = blend(s).first;
+    worstError = std::max(worstError, std::abs(r - test::marchEmissionAbsorption(s, kMarchSteps).radiance) / scale);
+    if (previous >= 0.0) worstJump = std::max(worstJump, std::abs(r - previous) / scale);
+    previous = r;
+  }
+  std::printf("fog around the camera: largest step %.4f, largest error against the march %.4f (of the largest source)\n", worstJump,
+              worstError);
+  EXPECT_LT(worstJump, kFogJump);
+  EXPECT_LT(worstError, kFogError);
 }
 
 }  // namespace

@@ -16,8 +16,8 @@ layout(location = 6) flat in vec4 inScattering;
 layout(input_attachment_index = 0, binding = CLOUD_BINDING_LAYER_EXTENT) uniform subpassInput inLayerExtent;
 layout(input_attachment_index = 1, binding = CLOUD_BINDING_LAYER_RADIANCE) uniform subpassInput inLayerRadiance;
 layout(input_attachment_index = 2, binding = CLOUD_BINDING_BEHIND) uniform subpassInput inBehind;
-layout(location = 0) out vec4 outLayerExtent;    // front_m, back_m, tau
-layout(location = 1) out vec4 outLayerRadiance;  // rgb
+layout(location = 0) out vec4 outLayerExtent;    // front_m, back_m, tau, split_m
+layout(location = 1) out vec4 outLayerRadiance;  // rgb, tauFront
 layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittance
 
 void main() {
@@ -27,10 +27,11 @@ void main() {
   if (!f.hit) discard;
   vec4 extent = subpassLoad(inLayerExtent);
   VolumeBlendState s;
-  s.open = vbLayer(extent.x, extent.y, extent.z, subpassLoad(inLayerRadiance).rgb);
+  vec4 radiance = subpassLoad(inLayerRadiance);
+  s.open = vbLayer2(extent.x, extent.y, extent.z, radiance.rgb, extent.w, radiance.a);
   s.behind = subpassLoad(inBehind);
   s = vbAdd(s, vbLayer(f.front_m, f.back_m, f.tau, f.color));
-  outLayerExtent = vec4(s.open.front_m, s.open.back_m, s.open.tau, 0.0);
-  outLayerRadiance = vec4(s.open.radiance, 0.0);
+  outLayerExtent = vec4(s.open.front_m, s.open.back_m, s.open.tau, s.open.split_m);
+  outLayerRadiance = vec4(s.open.radiance, s.open.tauFront);
   outBehind = s.behind;
 }

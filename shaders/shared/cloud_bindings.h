@@ -19,8 +19,8 @@
 #define CLOUD_BINDING_SUN_GRID 25            // storage buffer: vec4 per node, CLOUD_SUN_GRID^2 per particle (light.comp)
 #define CLOUD_SUN_GRID 4                     // nodes per side of a particle's grid of sun depth readings
 // Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
-#define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau
-#define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance
+#define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau, split_m (lib/volume_blend.glsl)
+#define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance, tauFront
 #define CLOUD_BINDING_BEHIND 16              // committed: radiance, transmittance
 #define CLOUD_LAYER_ATTACHMENTS 3
 // Volume-aware blending in compute (devices without rasterization-order attachment access):
