@@ -13,6 +13,7 @@
 #include "common/geometry.hpp"
 #include "core/renderer.hpp"
 #include "emission_march.hpp"
+#include "clouds/volume_blend_lib.hpp"
 #include "gpu_fixture.hpp"
 #include "lut_fixture.hpp"
 #include "lut/noise.hpp"
@@ -213,6 +214,51 @@ TEST_F(CloudsGpu, VolumeAwareBlendingOfTwoEllipsoidsMatchesARayMarch) {
     EXPECT_GT(worstAlpha, 20.0 * (kHalfTolerance * 3.0 + kAbsTolerance)) << "alpha blending must differ where they overlap";
     std::printf("%s: worst radiance error %.2e volume-aware, %.2e alpha (%d pixels see both)\n", toString(pass->path()), worst,
                 worstAlpha, both);
+  }
+}
+
+// Three overlapping ellipsoids: a pixel's open layer is merged twice, so it carries a front part
+// (lib/volume_blend.glsl's split_m and tauFront, through the raster path's attachments and the
+// compute path's registers). Both paths against the same blend run on the CPU in double, with
+// the chords the test medium gives (no march: three particles are not merged exactly). With the
+// raster path's front part dropped on its way through the attachments, its worst error was 0.345.
+TEST_F(CloudsGpu, ThreeOverlappingEllipsoidsBlendAsOnTheCpu) {
+  for (CloudPass* pass : {pass_, computePass_}) {
+    SCOPED_TRACE(toString(pass->path()));
+    const CameraBasis basis = cameraBasis(0.0, 0.0, 0.0);
+    const glm::dvec3 forward = basis.forward, right = basis.right, up = basis.up;
+    const glm::dmat3 aligned(right, up, glm::cross(right, up));
+    // Back to front: a dense bright one behind, a thin one around it, a dark one in front.
+    const std::vector<Ellipsoid> e = {{forward * 12.0 + right * 0.4, aligned, {1.0, 1.1, 1.6}, 1.2, 3.0},
+                                      {forward * 11.0 - up * 0.2, aligned, {1.6, 0.9, 2.4}, 0.3, 1.0},
+                                      {forward * 9.8 - right * 0.3 + up * 0.3, aligned, {1.1, 0.8, 1.2}, 0.6, 0.4}};
+    const auto got = render(e, Blending::Volume, 1, pass);
+    double worst = 0.0;
+    int three = 0, failures = 0;
+    for (int y = 0; y < request_.output.height; ++y)
+      for (int x = 0; x < request_.output.width; ++x) {
+        const glm::dvec3 dir = rayOf(x, y);
+        clouds::ref::VolumeBlendState st = clouds::ref::vbEmpty();
+        int hits = 0;
+        for (const auto& el : e)
+          if (auto sg = chord(el, dir)) {
+            const double tau = sg->sigma * (sg->back_m - sg->front_m);
+            st = clouds::ref::vbAdd(st, clouds::ref::vbLayer(sg->front_m, sg->back_m, tau, glm::dvec3(sg->source * clouds::ref::vbOpacity(tau))));
+            ++hits;
+          }
+        const glm::dvec4 want = clouds::ref::vbResolve(st);
+        const glm::vec4 g = got[size_t(y * request_.output.width + x)];
+        const double err = std::abs(g.x - want.x);
+        worst = std::max(worst, err);
+        three += hits == 3;
+        // The half-float target, and each of the three chords' float geometry (kAbsTolerance).
+        if (err > kHalfTolerance * want.x + 3.0 * kAbsTolerance && ++failures <= 5)
+          ADD_FAILURE() << "pixel (" << x << ", " << y << "): GPU " << g.x << ", CPU " << want.x << " (" << hits << " particles)";
+      }
+    EXPECT_EQ(failures, 0);
+    EXPECT_GT(three, 200) << "the three ellipsoids must overlap on screen";
+    std::printf("%s: three ellipsoids, worst radiance error against the CPU's blend %.2e (%d pixels see all three)\n",
+                toString(pass->path()), worst, three);
   }
 }
 

@@ -11,9 +11,9 @@ namespace {
 
 using test::Segment;
 
-// 20000 steps over at most ~12 m with sigma <= 3 per m: the march's own error (O(step^2) per
-// boundary, see emission_march.hpp) is below 1e-7; the merge of two homogeneous segments is
-// exact, so what remains is rounding.
+// 20000 steps over at most ~12 m with sigma <= 3 per m (the fog test: 1000 m in 0.05 m steps,
+// sigma <= 0.12 per m): the march's own error (O(step^2) per boundary, see emission_march.hpp) is
+// below 1e-7; the merge of two homogeneous segments is exact, so what remains is rounding.
 constexpr int kMarchSteps = 20000;
 constexpr double kExactTolerance = 1e-6;
 // Three random overlapping particles (seed 5, 300 triples): worst error measured 0.052 of the
@@ -129,30 +129,36 @@ TEST(VolumeBlend, ThreeParticlesStayCloseToTheMarch) {
               worst, sum / 300.0, worstAlpha, sumAlpha / 300.0);
 }
 
-// Fog around the camera (the case the paper's method left out): a far, dense particle, then the
-// particles around the camera, all starting at the camera, arriving back to front. As the first
-// of them ends just short of the far one (committing it behind) or just reaches it (merging),
-// the picture should not jump. A merged layer homogenised over the whole union gave the far
-// particle's optical depth to the fog in front, outweighing the fog particles that merged after
-// it: with the layer in one part, a jump of 0.23 of the largest source where the first one's end
-// crosses the far one's front, and as much off the march. With its front part kept apart, 0.052
-// and 0.052 (what is left: the merged layer's one source).
+// Fog around the camera (the case the paper's method left out): a far, dense particle, then three
+// fog particles, back to front by their chords' centres as the renderer orders particles. As the
+// first of them ends just short of the far one (committing it behind) or just reaches it
+// (merging), the picture should not jump. A merged layer homogenised over the whole union gave
+// the far particle's optical depth to the fog in front, outweighing the fog particles that
+// merged after it. Largest jump / error against the march, of the largest source, with the fog
+// particles' fronts (0, 0, 0) (the camera inside all three), (0, 0.01, 0) and (0, 20, 20) m:
+// one-part layer 0.165 / 0.222, 0.164 / 0.222, 0.003 / 0.068; two parts 0.008 / 0.051,
+// 0.023 / 0.070, 0.017 / 0.061 (printed). The second case shows the split's limit: it ends the
+// merge's first piece, here a 1 cm sliver, behind which the rest is homogenised again.
 TEST(VolumeBlend, FogAroundTheCameraIsContinuousAndNearTheMarch) {
-  constexpr double kFogJump = 0.08, kFogError = 0.08;
+  constexpr double kFogJump = 0.05, kFogError = 0.09;
   const Segment far{300.0, 1000.0, 0.1, 3.0};
-  double worstJump = 0.0, worstError = 0.0, previous = -1.0;
-  for (double reach = 280.0; reach <= 320.0; reach += 0.5) {
-    const std::vector<Segment> s = {far, {0.0, reach, 0.004, 1.0}, {0.0, 310.0, 0.006, 0.6}, {0.0, 290.0, 0.005, 0.8}};
-    const double scale = 3.0;
-    const double r = blend(s).first;
-    worstError = std::max(worstError, std::abs(r - test::marchEmissionAbsorption(s, kMarchSteps).radiance) / scale);
-    if (previous >= 0.0) worstJump = std::max(worstJump, std::abs(r - previous) / scale);
-    previous = r;
+  const double scale = 3.0;  // the largest source
+  for (const glm::dvec3 fronts : {glm::dvec3(0.0, 0.0, 0.0), glm::dvec3(0.0, 0.01, 0.0), glm::dvec3(0.0, 20.0, 20.0)}) {
+    double worstJump = 0.0, worstError = 0.0, previous = -1.0;
+    for (double reach = 280.0; reach <= 320.0; reach += 0.5) {
+      std::vector<Segment> s = {{fronts.x, reach, 0.004, 1.0}, {fronts.y, 310.0, 0.006, 0.6}, {fronts.z, 290.0, 0.005, 0.8}};
+      std::sort(s.begin(), s.end(), [](const Segment& a, const Segment& b) { return a.front_m + a.back_m > b.front_m + b.back_m; });
+      s.insert(s.begin(), far);
+      const double r = blend(s).first;
+      worstError = std::max(worstError, std::abs(r - test::marchEmissionAbsorption(s, kMarchSteps).radiance) / scale);
+      if (previous >= 0.0) worstJump = std::max(worstJump, std::abs(r - previous) / scale);
+      previous = r;
+    }
+    std::printf("fog around the camera, fronts (%g, %g, %g) m: largest step %.4f, largest error against the march %.4f\n", fronts.x,
+                fronts.y, fronts.z, worstJump, worstError);
+    EXPECT_LT(worstJump, kFogJump);
+    EXPECT_LT(worstError, kFogError);
   }
-  std::printf("fog around the camera: largest step %.4f, largest error against the march %.4f (of the largest source)\n", worstJump,
-              worstError);
-  EXPECT_LT(worstJump, kFogJump);
-  EXPECT_LT(worstError, kFogError);
 }
 
 }  // namespace

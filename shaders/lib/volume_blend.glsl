@@ -5,11 +5,11 @@
 // depth `tau` and sending `radiance` towards the camera (premultiplied: already times its
 // opacity 1 - e^-tau), and behind it everything committed so far as (radiance, transmittance).
 // Particles arrive back to front. One that overlaps the open layer is merged with it as one
-// medium: the union is cut into a front, an intersection and a back piece; in the intersection
-// the extinctions add and the source (radiance per unit opacity) is the extinction-weighted mean
-// of the two; the pieces are composited front to back. A particle that does not overlap commits
-// the open layer and becomes the new one. Two overlapping homogeneous particles are merged
-// exactly; a merged layer then has one source, which is the method's approximation.
+// medium: the union is cut at the ends of both (and of the open layer's two parts, below); in
+// each piece the extinctions add and the source (radiance per unit opacity) is the
+// extinction-weighted mean; the pieces are composited front to back. A particle that does not
+// overlap commits the open layer and becomes the new one. Two overlapping homogeneous particles
+// are merged exactly; a merged layer then has one source, which is the method's approximation.
 //
 // Unlike the paper's layer, ours keeps its extinction in two parts, a front part [front_m,
 // split_m] holding tauFront and the rest behind it: the merge's first piece and everything
@@ -19,8 +19,12 @@
 // of them had just missed the far one instead (committing it) the picture changed by ~15 %,
 // along hard-edged arcs (clouds_inside). Against a ray march, of the largest source: three random
 // particles, worst error 0.235 -> 0.052, mean 0.0062 -> 0.0020
-// (VolumeBlend.ThreeParticlesStayCloseToTheMarch); fog around the camera, the jump 0.23 -> 0.052
-// (VolumeBlend.FogAroundTheCameraIsContinuousAndNearTheMarch).
+// (VolumeBlend.ThreeParticlesStayCloseToTheMarch); fog around the camera, the jump where the
+// first fog particle's end crosses the far one's front 0.165 -> 0.008
+// (VolumeBlend.FogAroundTheCameraIsContinuousAndNearTheMarch). The limit: when the first piece is
+// a sliver (a particle starting just in front of another), the rest behind it is homogenised
+// again (that test's second case: 0.023). A split chosen by least squares over the pieces did
+// better there in a Python model (0.007) and slightly worse on random triples (mean 0.0023).
 
 struct VolumeLayer {
   Real front_m;
@@ -68,7 +72,7 @@ CUMULUS_FN bool vbOverlap(VolumeLayer a, VolumeLayer b) {
   return a.front_m < b.back_m && b.front_m < a.back_m;
 }
 
-// The source of a homogeneous layer: the radiance it would send if it were opaque.
+// The source of a layer (it has one): the radiance it would send if it were opaque.
 CUMULUS_FN Vec3 vbSource(VolumeLayer l) {
   Real o = vbOpacity(l.tau);
   return o > 0.0 ? l.radiance / o : Vec3(0.0);
