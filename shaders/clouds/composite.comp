@@ -49,7 +49,9 @@ layout(push_constant) uniform Push { uint hasDepth; } push;
 const Real kMaxShaftShare = 0.5;
 
 struct LowRes {
-  Vec3 shafts, flatK, flatE, groundFlatK, groundFlatE;
+  Vec3 shafts;
+  Vec3 flatK, flatE;              // the flat layer over the taps in the sky
+  Vec3 groundFlatK, groundFlatE;  // over the taps on the ground
 };
 LowRes lowResAt(ivec2 p, ivec2 s, Real reach) {
   ivec2 low = imageSize(shaftImage);
@@ -111,8 +113,8 @@ void main() {
     bool visible = push.hasDepth == 0u || imageLoad(cloudDepth, q).x < ground;
     if (visible) cloud += w * imageLoad(cloudImage, q);
   }
-  // The sky is evaluated here (the same skyRadiance as the sky pass), not read from a sky
-  // image: a cloud frame skips the sky pass and its full-resolution image.
+  // The sky is evaluated here (skyRadianceSides, as the sky pass's skyRadiance), not read from
+  // a sky image: a cloud frame skips the sky pass and its full-resolution image.
   LowRes lowRes = lowResAt(p, s, min(ground, frame.aerial.x));
   SkySides sides = skyRadianceSides(atmosphere, frame, vec2(p) + 0.5);
   Vec3 behind = mix(sides.sky * (Vec3(1.0) - lowRes.flatK) + lowRes.flatE,

@@ -529,11 +529,11 @@ CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
 }
 
 // The share of the pixel whose centre's ray is `dir` (viewDirection) that the ground covers, for
-// the camera's local vertical `up`, t the centre's view zenith angle minus the horizon's. Across the pixel's square
-// the view zenith angle is taken as linear, theta_centre + gx u + gy v (u, v in [-1/2, 1/2], gx
-// and gy its changes over one pixel across and down the image), so the share is the
-// distribution function of the sum of two uniform variables of widths gx and gy at
-// theta_centre - thetaH: a trapezoid's, quadratic at its ends and linear between.
+// the camera's local vertical `up`; t is the centre's view zenith angle minus the horizon's.
+// Across the pixel's square the view zenith angle is taken as linear, theta_centre + gx u + gy v
+// (u, v in [-1/2, 1/2]; gx, gy its changes over one pixel across and down the image), so the
+// share is the distribution function at t of the sum of two uniform variables of widths gx and
+// gy: a trapezoid's, quadratic at its ends and linear between.
 CUMULUS_FN Real pixelGroundShare(SkyFrameParams frame, Vec3 up, Vec3 dir, Real t) {
   // viewDirection's unnormalised ray is forward + right x + up y: dot(dir, forward) = 1 / |ray|.
   Real len = 1.0 / max(dot(dir, Vec3(frame.cameraForward)), 1e-6);
