@@ -1137,21 +1137,24 @@ double read(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticl
 // The particle's grid of readings (clouds/common.glsl's writeSunGrid and sunGridRead, on the CPU): the raw readings'
 // interpolation, which is what the shader's nodes hold where the map holds the point (nearer its edge they also mix
 // in the walk's values, and they hold the overlap in w).
-// The nodes go through a grid buffer laid out as the shader's (sunGridNodeIndex), the particle
-// third in it, so that these tests also read the writer's layout with the reader's indices.
+// The nodes go through a grid image laid out as the shader's (sunGridNodeTexel), the particle
+// in the second row of squares, so that these tests also read the writer's layout with the reader's texels.
 glm::dvec4 gridRead(const SunDepthMap& m, glm::dvec3 toSun, const lut::gpu::CloudParticle& p, glm::dvec3 point) {
-  constexpr uint32_t kIndex = 2;
+  constexpr uint32_t kIndex = CLOUD_SUN_GRID_TILES_PER_ROW + 2;
   const glm::dvec3 c(glm::vec3(p.centre_m)), ax(glm::vec3(p.axisX)), ay(glm::vec3(p.axisY)), az(glm::vec3(p.axisZ));
   const glm::dvec3 radii(p.axisX.w, p.axisY.w, p.axisZ.w);
-  std::vector<glm::dvec4> buffer(sunGridNodeIndex(kIndex + 1, 0, 0), glm::dvec4(-1.0));
+  const glm::ivec2 size = sunGridImageSize(kIndex + 1);
+  std::vector<glm::dvec4> image(size_t(size.x) * size_t(size.y), glm::dvec4(-1.0));
+  auto at = [&](glm::ivec2 t) -> glm::dvec4& { return image.at(size_t(t.y) * size_t(size.x) + size_t(t.x)); };
   for (int j = 0; j < CLOUD_SUN_GRID; ++j)
     for (int i = 0; i < CLOUD_SUN_GRID; ++i)
-      buffer[sunGridNodeIndex(kIndex, i, j)] =
+      at(sunGridNodeTexel(kIndex, i, j)) =
           readAll(m, toSun, p, sunGridNode(toSun, m.axisU, m.axisV, c, ax, ay, az, radii, double(p.extra.y), i, j));
   const glm::dvec2 g = sunGridCoordinates(point, c, m.axisU, m.axisV, sunGridExtent(m.axisU, m.axisV, ax, ay, az, radii));
   const glm::ivec2 cell = sunGridCell(g);
-  auto node = [&](int i, int j) { return buffer.at(sunGridNodeIndex(kIndex, i, j)); };
-  return sunGridInterpolate(node(cell.x, cell.y), node(cell.x + 1, cell.y), node(cell.x, cell.y + 1), node(cell.x + 1, cell.y + 1), g);
+  // As the shader reads them: the cell's lower node, then its neighbouring texels.
+  const glm::ivec2 t = sunGridNodeTexel(kIndex, cell.x, cell.y);
+  return sunGridInterpolate(at(t), at(t + glm::ivec2(1, 0)), at(t + glm::ivec2(0, 1)), at(t + glm::ivec2(1, 1)), g);
 }
 
 // The renderer's two maps as the particle shaders read them (clouds/common.glsl's sunDepthRead):
@@ -1306,28 +1309,36 @@ TEST(SunDepthMap, EveryParticleIsHeldByTheMapsAtEveryPreset) {
   readImage = nullptr;
 }
 
-TEST(SunDepthMap, TheGridBufferHoldsEachParticlesNodesOnce) {
-  // Every node of every particle has its own place, the particles' blocks follow each other
-  // without a gap, and a cell's four nodes are its neighbours along u and v.
-  constexpr uint32_t kParticles = 3;
-  const uint32_t size = sunGridNodeIndex(kParticles, 0, 0);
-  EXPECT_EQ(size, kParticles * CLOUD_SUN_GRID * CLOUD_SUN_GRID);
-  std::vector<int> used(size, 0);
-  for (uint32_t particle = 0; particle < kParticles; ++particle)
+TEST(SunDepthMap, TheGridImageHoldsEachParticlesNodesOnce) {
+  // Every node of every particle has its own texel inside the image, each particle's nodes are a
+  // square of their own, and a cell's four nodes are its neighbouring texels along u and v (the
+  // shader reads them so). Across the first row of squares and into the second.
+  constexpr uint32_t kParticles = CLOUD_SUN_GRID_TILES_PER_ROW + 3;
+  const glm::ivec2 size = sunGridImageSize(kParticles);
+  EXPECT_EQ(size, glm::ivec2(CLOUD_SUN_GRID_TILES_PER_ROW * CLOUD_SUN_GRID, 2 * CLOUD_SUN_GRID));
+  EXPECT_EQ(sunGridImageSize(0), glm::ivec2(CLOUD_SUN_GRID_TILES_PER_ROW * CLOUD_SUN_GRID, CLOUD_SUN_GRID));
+  std::vector<int> owner(size_t(size.x) * size_t(size.y), -1);
+  for (uint32_t particle = 0; particle < kParticles; ++particle) {
+    const glm::ivec2 first = sunGridNodeTexel(particle, 0, 0);
     for (int j = 0; j < CLOUD_SUN_GRID; ++j)
       for (int i = 0; i < CLOUD_SUN_GRID; ++i) {
-        const uint32_t at = sunGridNodeIndex(particle, i, j);
-        ASSERT_LT(at, size);
-        ++used[at];
-        EXPECT_EQ(at / (CLOUD_SUN_GRID * CLOUD_SUN_GRID), particle);
+        const glm::ivec2 t = sunGridNodeTexel(particle, i, j);
+        ASSERT_TRUE(t.x >= 0 && t.y >= 0 && t.x < size.x && t.y < size.y) << particle << " " << i << " " << j;
+        EXPECT_EQ(t, first + glm::ivec2(i, j));
+        int& o = owner[size_t(t.y) * size_t(size.x) + size_t(t.x)];
+        EXPECT_EQ(o, -1) << "texel " << t.x << ", " << t.y << " is taken twice";
+        o = int(particle);
       }
-  for (int u : used) EXPECT_EQ(u, 1);
+  }
   for (double gu : {0.0, 0.4, double(CLOUD_SUN_GRID - 1)})
     for (double gv : {0.0, 1.7, double(CLOUD_SUN_GRID - 1)}) {
       const glm::ivec2 cell = sunGridCell(glm::dvec2(gu, gv));
-      EXPECT_EQ(sunGridNodeIndex(1, cell.x + 1, cell.y), sunGridNodeIndex(1, cell.x, cell.y) + 1);
-      EXPECT_EQ(sunGridNodeIndex(1, cell.x, cell.y + 1), sunGridNodeIndex(1, cell.x, cell.y) + uint32_t(CLOUD_SUN_GRID));
-      EXPECT_LT(sunGridNodeIndex(1, cell.x + 1, cell.y + 1), sunGridNodeIndex(2, 0, 0));
+      for (uint32_t particle : {1u, uint32_t(CLOUD_SUN_GRID_TILES_PER_ROW - 1), uint32_t(CLOUD_SUN_GRID_TILES_PER_ROW)}) {
+        const glm::ivec2 t = sunGridNodeTexel(particle, cell.x, cell.y);
+        EXPECT_EQ(sunGridNodeTexel(particle, cell.x + 1, cell.y), t + glm::ivec2(1, 0));
+        EXPECT_EQ(sunGridNodeTexel(particle, cell.x, cell.y + 1), t + glm::ivec2(0, 1));
+        EXPECT_EQ(sunGridNodeTexel(particle, cell.x + 1, cell.y + 1), t + glm::ivec2(1, 1));
+      }
     }
 }
 

@@ -21,7 +21,7 @@ constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
       {CLOUD_BINDING_IRRADIANCE, kStorageImage}, {CLOUD_BINDING_AERIAL_INSCATTER, kStorageImage},             \
       {CLOUD_BINDING_AERIAL_TRANSMITTANCE, kStorageImage}, {CLOUD_BINDING_PARTICLE_LIGHT, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, \
       {CLOUD_BINDING_VISIBLE, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {CLOUD_BINDING_SUN_DEPTH, kStorageImage},     \
-      {CLOUD_BINDING_SUN_GRID, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}
+      {CLOUD_BINDING_SUN_GRID, kStorageImage}
 constexpr vk::BindingDecl kParticleBindings[] = {CLOUD_PARTICLE_BINDINGS};
 constexpr vk::BindingDecl kVolumeParticleBindings[] = {CLOUD_PARTICLE_BINDINGS,
                                                        {CLOUD_BINDING_LAYER_EXTENT, kInput},
@@ -160,11 +160,16 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
     CUMULUS_ASSIGN(visibleBuffer_, vk::Buffer::create(ctx_, capacity * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                                                       vk::Buffer::Memory::DeviceLocal));
   }
-  // Each particle's grid of sun depth readings, laid out by the shaders' sunGridNodeIndex.
-  const VkDeviceSize gridBytes = VkDeviceSize(sundepth::sunGridNodeIndex(uint32_t(capacity), 0, 0)) * sizeof(glm::vec4);
-  if (!sunGridBuffer_.get() || sunGridBuffer_.size() < gridBytes) {
-    sunGridBuffer_ = vk::Buffer();
-    CUMULUS_ASSIGN(sunGridBuffer_, vk::Buffer::create(ctx_, gridBytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, vk::Buffer::Memory::DeviceLocal));
+  // Each particle's grid of sun depth readings, laid out by the shaders' sunGridNodeTexel.
+  const glm::ivec2 gridSize = sundepth::sunGridImageSize(uint32_t(particles.size()));
+  if (uint32_t(gridSize.y) > ctx_.properties().limits.maxImageDimension2D)
+    return makeError(ErrorKind::InvalidArgument, std::to_string(particles.size()) + " cloud particles need a sun grid image " +
+                                                     std::to_string(gridSize.y) + " texels high; this device allows " +
+                                                     std::to_string(ctx_.properties().limits.maxImageDimension2D));
+  if (!sunGrid_.get() || sunGrid_.extent().height < uint32_t(gridSize.y)) {
+    sunGrid_ = vk::Image();
+    CUMULUS_ASSIGN(sunGrid_, vk::Image::create(ctx_, {uint32_t(gridSize.x), uint32_t(gridSize.y), 1}, VK_FORMAT_R32G32B32A32_SFLOAT,
+                                               VK_IMAGE_USAGE_STORAGE_BIT));
   }
   if (!particles.empty()) std::memcpy(particleBuffer_.mapped(), particles.data(), particles.size() * sizeof(particles[0]));
   std::memcpy(frameBuffer_.mapped(), &frame, sizeof frame);
@@ -311,7 +316,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
                           Bind::buffer_(CLOUD_BINDING_PARTICLE_LIGHT, lightBuffer_),
                           Bind::buffer_(CLOUD_BINDING_VISIBLE, visibleBuffer_),
                           Bind::storageImage(CLOUD_BINDING_SUN_DEPTH, sunDepth_),
-                          Bind::buffer_(CLOUD_BINDING_SUN_GRID, sunGridBuffer_)};
+                          Bind::storageImage(CLOUD_BINDING_SUN_GRID, sunGrid_)};
   CUMULUS_ASSIGN(VkDescriptorSet lightSet, arena_.set(ctx_, light_, pb));
   std::vector<Bind> cullBinds = pb;
   cullBinds.push_back(Bind::buffer_(CLOUD_BINDING_DRAW, drawBuffer_));

@@ -74,7 +74,7 @@ class CloudPass {
   vk::Context& ctx_;
   vk::Program particles_, composite_, light_, cull_;
   vk::Buffer particleBuffer_, frameBuffer_, lightBuffer_, visibleBuffer_, drawBuffer_;
-  vk::Buffer sunGridBuffer_;  // CLOUD_SUN_GRID^2 sun depth readings per particle (light.comp, writeSunGrid)
+  vk::Image sunGrid_;  // CLOUD_SUN_GRID^2 sun depth readings per particle (light.comp, writeSunGrid; sunGridNodeTexel)
   vk::Image cloudTarget_, cloudDepth_;  // at the particles' resolution
   vk::Image coverage_, shadowMap_, shaftImage_, sunDepth_;
   vk::Image flatK_, flatE_;  // the distant flat layer at the shafts' resolution (shafts.comp)

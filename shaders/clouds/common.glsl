@@ -22,12 +22,12 @@ Vec4 fetchSunDepth(IVec2 texel) { return imageLoad(sunDepthMap, texel); }
 #define SUN_DEPTH_HAS_MAP
 #include "lib/sun_depth.glsl"
 // Written by clouds/light.comp (which defines CLOUD_SUN_GRID_WRITER), read by the particle
-// shaders: a fragment stage may not write storage buffers on devices without
+// shaders: a fragment stage may not write storage images on devices without
 // fragmentStoresAndAtomics, so everywhere else it is read-only.
 #ifdef CLOUD_SUN_GRID_WRITER
-layout(std430, binding = CLOUD_BINDING_SUN_GRID) writeonly buffer SunGrid { Vec4 sunGrid[]; };
+layout(binding = CLOUD_BINDING_SUN_GRID, rgba32f) uniform writeonly image2D sunGrid;
 #else
-layout(std430, binding = CLOUD_BINDING_SUN_GRID) readonly buffer SunGrid { Vec4 sunGrid[]; };
+layout(binding = CLOUD_BINDING_SUN_GRID, rgba32f) uniform readonly image2D sunGrid;
 #endif
 IVec2 transmittanceSize() { return imageSize(transmittanceLut); }
 Vec3 fetchTransmittance(IVec2 p) { return imageLoad(transmittanceLut, p).rgb; }
@@ -87,7 +87,7 @@ void writeSunGrid(uint index, CloudParticle p) {
       Vec3 node = sunGridNode(cloudFrame.toSun.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, p.centre_m.xyz, p.axisX.xyz,
                               p.axisY.xyz, p.axisZ.xyz, radii, p.extra.y, i, j);
       SunDepthReading r = sunDepthRead(p, node);
-      sunGrid[sunGridNodeIndex(index, i, j)] = sunGridNodeValue(r.light, r.overlap, exp(-p.extra.z), p.extra.z, p.extra.w);
+      imageStore(sunGrid, sunGridNodeTexel(index, i, j), sunGridNodeValue(r.light, r.overlap, exp(-p.extra.z), p.extra.z, p.extra.w));
     }
 }
 
@@ -98,7 +98,8 @@ void writeSunGrid(uint index, CloudParticle p) {
 Vec4 sunGridRead(CloudParticle p, uint index, Vec2 extent, Vec3 point) {
   Vec2 g = sunGridCoordinates(point, p.centre_m.xyz, cloudFrame.shadowAxisU.xyz, cloudFrame.shadowAxisV.xyz, extent);
   IVec2 c = sunGridCell(g);
-  return sunGridInterpolate(sunGrid[sunGridNodeIndex(index, c.x, c.y)], sunGrid[sunGridNodeIndex(index, c.x + 1, c.y)],
-                            sunGrid[sunGridNodeIndex(index, c.x, c.y + 1)], sunGrid[sunGridNodeIndex(index, c.x + 1, c.y + 1)], g);
+  IVec2 t = sunGridNodeTexel(index, c.x, c.y);
+  return sunGridInterpolate(imageLoad(sunGrid, t), imageLoad(sunGrid, t + IVec2(1, 0)), imageLoad(sunGrid, t + IVec2(0, 1)),
+                            imageLoad(sunGrid, t + IVec2(1, 1)), g);
 }
 #endif

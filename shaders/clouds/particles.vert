@@ -2,20 +2,14 @@
 #extension GL_GOOGLE_include_directive : require
 // Each particle is drawn as a polygon around its silhouette (silhouettePolygonVertex in
 // lib/particle.glsl), or as its oriented bounding box when the camera is near or inside it
-// (PROXY_VERTICES vertices from gl_VertexIndex, no vertex buffers); its light
-// (clouds/light.comp) is passed on flat. Instance i draws the i-th
+// (PROXY_VERTICES vertices from gl_VertexIndex, no vertex buffers); the particle and its light
+// (clouds/light.comp) are passed on flat (clouds/particle_varyings.glsl). Instance i draws the i-th
 // particle in view (clouds/cull.comp), so the instance order is still back to front.
 #include "clouds/common.glsl"
+#define CLOUD_PARTICLE_VERTEX
+#include "clouds/particle_varyings.glsl"
 layout(std430, binding = CLOUD_BINDING_PARTICLE_LIGHT) readonly buffer Lights { CloudParticleLight lights[]; };
 layout(std430, binding = CLOUD_BINDING_VISIBLE) readonly buffer Visible { uint visible[]; };
-layout(location = 0) out vec3 outViewPos;          // camera-relative position on the proxy (polygon or box)
-layout(location = 1) flat out uint outParticle;
-layout(location = 2) flat out vec4 outSunLight;     // rgb: solar irradiance x transmittance at the particle; a: occlusion
-layout(location = 3) flat out vec3 outAmbient;       // isotropic ambient radiance
-layout(location = 4) flat out vec3 outAerialTransmittance;
-layout(location = 5) flat out vec3 outAerialInscatter;
-layout(location = 6) flat out vec4 outScattering;  // CloudParticleLight.scattering: the MS LUT per unit opacity, the diffusion's leak rate, the grid's extent
-
 void main() {
   uint index = visible[gl_InstanceIndex];
   CloudParticle p = particles[index];
@@ -27,14 +21,11 @@ void main() {
     Vec3 c = Vec3((corner & 1) != 0 ? 1.0 : -1.0, (corner & 2) != 0 ? 1.0 : -1.0, (corner & 4) != 0 ? 1.0 : -1.0);
     pos = p.centre_m.xyz + p.axisX.xyz * (c.x * p.axisX.w) + p.axisY.xyz * (c.y * p.axisY.w) + p.axisZ.xyz * (c.z * p.axisZ.w);
   }
-  outViewPos = pos;
-  outParticle = index;
+  varyingViewPos = pos;
+  varyingIndex = index;
   mat4 clipFromView = mat4(cloudFrame.clipFromView0, cloudFrame.clipFromView1, cloudFrame.clipFromView2, cloudFrame.clipFromView3);
   gl_Position = clipFromView * vec4(pos, 1.0);
   CloudParticleLight light = lights[index];
-  outSunLight = light.sun;
-  outAmbient = light.ambient.rgb;
-  outAerialTransmittance = light.aerialTransmittance.rgb;
-  outAerialInscatter = light.aerialInscatter.rgb;
-  outScattering = light.scattering;
+  varyingLight = vec4[5](light.sun, light.ambient, light.aerialTransmittance, light.aerialInscatter, light.scattering);
+  varyingParticle = vec4[6](p.centre_m, p.axisX, p.axisY, p.axisZ, p.extra, p.column);
 }

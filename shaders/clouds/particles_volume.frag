@@ -6,13 +6,7 @@
 #include "clouds/common.glsl"
 #include "clouds/shading.glsl"
 #include "lib/volume_blend.glsl"
-layout(location = 0) in vec3 inViewPos;
-layout(location = 1) flat in uint inParticle;
-layout(location = 2) flat in vec4 inSunLight;
-layout(location = 3) flat in vec3 inAmbient;
-layout(location = 4) flat in vec3 inAerialTransmittance;
-layout(location = 5) flat in vec3 inAerialInscatter;
-layout(location = 6) flat in vec4 inScattering;
+#include "clouds/particle_varyings.glsl"
 layout(input_attachment_index = 0, binding = CLOUD_BINDING_LAYER_EXTENT) uniform subpassInput inLayerExtent;
 layout(input_attachment_index = 1, binding = CLOUD_BINDING_LAYER_RADIANCE) uniform subpassInput inLayerRadiance;
 layout(input_attachment_index = 2, binding = CLOUD_BINDING_BEHIND) uniform subpassInput inBehind;
@@ -21,9 +15,8 @@ layout(location = 1) out vec4 outLayerRadiance;  // rgb, tauFront
 layout(location = 2) out vec4 outBehind;         // rgb radiance, a transmittance
 
 void main() {
-  ParticleLight light = ParticleLight(inSunLight, inAmbient, inAerialTransmittance, inAerialInscatter, inScattering.x, inScattering.y, inScattering.zw, inParticle);
-  Vec3 dir = normalize(inViewPos);
-  ParticleFragment f = shadeParticle(particles[inParticle], dir, groundAlong(dir), light);
+  Vec3 dir = normalize(varyingViewPos);
+  ParticleFragment f = shadeParticle(particleOfFragment(), dir, groundAlong(dir), lightOfFragment());
   if (!f.hit) discard;
   vec4 extent = subpassLoad(inLayerExtent);
   VolumeBlendState s;

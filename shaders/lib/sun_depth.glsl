@@ -154,11 +154,21 @@ CUMULUS_FN Vec2 sunGridCoordinates(Vec3 point, Vec3 centre, Vec3 axisU, Vec3 axi
 // The grid cell (its lower node) holding grid coordinates g.
 CUMULUS_FN IVec2 sunGridCell(Vec2 g) { return IVec2(clamp(floor(g), Vec2(0.0), Vec2(Real(CLOUD_SUN_GRID - 2)))); }
 
-// Where node (i, j) (along u, v) of particle `particle`'s grid lies in the grid buffer: each
-// particle's CLOUD_SUN_GRID^2 nodes in a row, v-major (clouds/light.comp writes them, the shading
-// reads the four around a point).
-CUMULUS_FN UInt sunGridNodeIndex(UInt particle, int i, int j) {
-  return particle * UInt(CLOUD_SUN_GRID * CLOUD_SUN_GRID) + UInt(j * CLOUD_SUN_GRID + i);
+// Where node (i, j) (along u, v) of particle `particle`'s grid lies in the grid image: each
+// particle's nodes a CLOUD_SUN_GRID-texel square, CLOUD_SUN_GRID_TILES_PER_ROW squares per row of
+// the image, in particle order (clouds/light.comp writes them, the shading reads the four around a
+// point). An image rather than a buffer: the fragment shader reads four nodes at an index that
+// differs from pixel to pixel, which lavapipe does one lane at a time from a storage buffer and
+// as one gather per node from an image (the buffer's reads were ~1/5 of the particle pass).
+CUMULUS_FN IVec2 sunGridNodeTexel(UInt particle, int i, int j) {
+  return IVec2(int(particle % UInt(CLOUD_SUN_GRID_TILES_PER_ROW)) * CLOUD_SUN_GRID + i,
+               int(particle / UInt(CLOUD_SUN_GRID_TILES_PER_ROW)) * CLOUD_SUN_GRID + j);
+}
+
+// The grid image's size (width, height) in texels for `particles` particles.
+CUMULUS_FN IVec2 sunGridImageSize(UInt particles) {
+  UInt rows = max((particles + UInt(CLOUD_SUN_GRID_TILES_PER_ROW - 1)) / UInt(CLOUD_SUN_GRID_TILES_PER_ROW), UInt(1));
+  return IVec2(CLOUD_SUN_GRID_TILES_PER_ROW * CLOUD_SUN_GRID, int(rows) * CLOUD_SUN_GRID);
 }
 
 // The bilinear interpolation at grid coordinates g of the cell's nodes (lower u and v first).

@@ -16,8 +16,9 @@
 #define CLOUD_BINDING_DRAW 23                // storage + indirect buffer: VkDrawIndirectCommand of the particle draw
 #define CLOUD_CULL_GROUP 256                 // cull.comp's one workgroup
 #define CLOUD_BINDING_SUN_DEPTH 24           // storage image RGBA32F: the sun depth map (lib/sun_depth.glsl)
-#define CLOUD_BINDING_SUN_GRID 25            // storage buffer: vec4 per node, CLOUD_SUN_GRID^2 per particle (light.comp)
+#define CLOUD_BINDING_SUN_GRID 25            // storage image RGBA32F: a texel per node, a square per particle (light.comp; lib/sun_depth.glsl, sunGridNodeTexel)
 #define CLOUD_SUN_GRID 4                     // nodes per side of a particle's grid of sun depth readings
+#define CLOUD_SUN_GRID_TILES_PER_ROW 256     // particles' squares per row of the grid image (1024 texels wide)
 // Volume-aware blending: the input attachments (RGBA32F; attachment i = input index i).
 #define CLOUD_BINDING_LAYER_EXTENT 14        // open layer: front_m, back_m, tau, split_m (lib/volume_blend.glsl)
 #define CLOUD_BINDING_LAYER_RADIANCE 15      // open layer: premultiplied radiance, tauFront
