@@ -89,7 +89,7 @@ TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
   // bits; lavapipe has 8): an interpolated value may be off by ~1/256 of the step between the
   // texels it blends. Bound: 1/128 of each table's largest value, absolute.
   double odMax = 0, ssMax = 0, msMax = 0;
-  for (auto& v : cpu.opticalDepth.texels) odMax = std::max({odMax, double(v.x), double(v.y)});
+  for (auto& v : cpu.opticalDepth.texels) odMax = std::max(odMax, double(v.x));
   for (float v : cpu.scattering.single) ssMax = std::max(ssMax, double(v));
   for (float v : cpu.scattering.multiple) msMax = std::max(msMax, double(v));
   const double kFilterFraction = 1.0 / 128.0;
@@ -98,7 +98,7 @@ TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
     const glm::dvec4 q(queries[i]);
     const glm::dvec2 od = cpu.opticalDepth.interpolate(q);
     const glm::dvec2 sc = cpu.scattering.interpolate(glm::dvec3(q), q.w * (cpu.scattering.size.w - 1));
-    worstOd = std::max({worstOd, std::abs(results[i].x - od.x), std::abs(results[i].y - od.y)});
+    worstOd = std::max(worstOd, std::abs(results[i].x - od.x));  // the GPU texture holds the mean density only
     worstSs = std::max(worstSs, std::abs(results[i].z - sc.x));
     worstMs = std::max(worstMs, std::abs(results[i].w - sc.y));
   }

@@ -161,9 +161,9 @@ TEST(OpticalDepth, PackedLayoutHoldsEveryTexelOnce) {
   s.volumeSize = 16;
   const glm::ivec4 size{4, 8, 4, 16};
   const OpticalDepthLut lut = computeOpticalDepth(makeDensityVolume(s), size, 16);
-  const auto packed = lut.packedHalf();
+  const auto packed = lut.packedMeanDensityHalf();
   const glm::ivec3 ps = ref::odPackedSize(size);
-  ASSERT_EQ(packed.size(), size_t(ps.x) * ps.y * ps.z * 2);
+  ASSERT_EQ(packed.size(), size_t(ps.x) * ps.y * ps.z);
   EXPECT_LE(ps.x, 256);
   EXPECT_LE(ps.z, 256);
   for (int d = 0; d < size.w; ++d)
@@ -171,7 +171,7 @@ TEST(OpticalDepth, PackedLayoutHoldsEveryTexelOnce) {
       for (int b = 0; b < size.y; ++b)
         for (int a = 0; a < size.x; ++a) {
           const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), size);
-          const size_t o = ((size_t(p.z) * ps.y + p.y) * ps.x + p.x) * 2;
+          const size_t o = (size_t(p.z) * ps.y + p.y) * ps.x + p.x;
           EXPECT_EQ(packed[o], glm::packHalf1x16(lut.texels[lut.index(a, b, c, d)].x));
         }
   // The packed lookup addresses the same texel centres: at a texel centre both fetches land on

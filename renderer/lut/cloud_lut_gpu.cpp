@@ -12,12 +12,11 @@ Result<CloudLutTextures> CloudLutTextures::create(vk::Context& ctx, const CloudL
   out.odSize_ = t.opticalDepth.size;
   out.scatSize_ = t.scattering.size;
   out.minOpticalRadius_ = t.scattering.minOpticalRadius;
-  const VkFormat fmt = VK_FORMAT_R16G16_SFLOAT;
   const VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
 
   const glm::ivec3 ops = ref::odPackedSize(out.odSize_);
-  const std::vector<uint16_t> od = t.opticalDepth.packedHalf();
-  CUMULUS_ASSIGN(out.od_, vk::Image::create(ctx, {uint32_t(ops.x), uint32_t(ops.y), uint32_t(ops.z)}, fmt, usage, true));
+  const std::vector<uint16_t> od = t.opticalDepth.packedMeanDensityHalf();
+  CUMULUS_ASSIGN(out.od_, vk::Image::create(ctx, {uint32_t(ops.x), uint32_t(ops.y), uint32_t(ops.z)}, VK_FORMAT_R16_SFLOAT, usage, true));
   CUMULUS_TRY(out.od_.upload(ctx, od.data(), od.size() * sizeof(uint16_t)));
 
   const glm::ivec3 sps = ref::scatPackedSize(out.scatSize_);
@@ -32,7 +31,7 @@ Result<CloudLutTextures> CloudLutTextures::create(vk::Context& ctx, const CloudL
           sc[o] = glm::packHalf1x16(t.scattering.single[src]);
           sc[o + 1] = glm::packHalf1x16(t.scattering.multiple[src]);
         }
-  CUMULUS_ASSIGN(out.scat_, vk::Image::create(ctx, {uint32_t(sps.x), uint32_t(sps.y), uint32_t(sps.z)}, fmt, usage, true));
+  CUMULUS_ASSIGN(out.scat_, vk::Image::create(ctx, {uint32_t(sps.x), uint32_t(sps.y), uint32_t(sps.z)}, VK_FORMAT_R16G16_SFLOAT, usage, true));
   CUMULUS_TRY(out.scat_.upload(ctx, sc.data(), sc.size() * sizeof(uint16_t)));
 
   // Optical depth: start azimuth (v) is periodic; a, c are clamped inside their blocks by the lookup.

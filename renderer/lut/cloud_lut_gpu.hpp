@@ -20,7 +20,8 @@ static_assert(sizeof(CloudFrameParams) == 17 * 16, "CloudFrameParams must match 
 
 class CloudLutTextures {
  public:
-  // Uploads both LUTs, packed into 3D (shaders/lib/particle.glsl), as R16G16_SFLOAT.
+  // Uploads both LUTs, packed into 3D (shaders/lib/particle.glsl): the optical depth's mean density as
+  // R16_SFLOAT, the scattering (single, multiple) as R16G16_SFLOAT.
   static Result<CloudLutTextures> create(vk::Context& ctx, const CloudLutTables& tables);
   const vk::Image& opticalDepth() const { return od_; }
   const vk::Image& scattering() const { return scat_; }

@@ -60,18 +60,15 @@ glm::dvec2 OpticalDepthLut::interpolate(glm::dvec4 unit) const {
   return sum;
 }
 
-std::vector<uint16_t> OpticalDepthLut::packedHalf() const {
+std::vector<uint16_t> OpticalDepthLut::packedMeanDensityHalf() const {
   const glm::ivec3 ps = ref::odPackedSize(size);
-  std::vector<uint16_t> out(size_t(ps.x) * ps.y * ps.z * 2);
+  std::vector<uint16_t> out(size_t(ps.x) * ps.y * ps.z);
   for (int d = 0; d < size.w; ++d)
     for (int c = 0; c < size.z; ++c)
       for (int b = 0; b < size.y; ++b)
         for (int a = 0; a < size.x; ++a) {
           const glm::ivec3 p = ref::odPackedTexel(glm::ivec4(a, b, c, d), size);
-          const size_t o = ((size_t(p.z) * ps.y + p.y) * ps.x + p.x) * 2;
-          const glm::vec2 v = texels[index(a, b, c, d)];
-          out[o] = glm::packHalf1x16(v.x);
-          out[o + 1] = glm::packHalf1x16(v.y);
+          out[(size_t(p.z) * ps.y + p.y) * ps.x + p.x] = glm::packHalf1x16(texels[index(a, b, c, d)].x);
         }
   return out;
 }

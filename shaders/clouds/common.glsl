@@ -59,7 +59,7 @@ struct ParticleRay {
 ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLocal) {
   ParticleRay r;
   Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
-  r.density = sampleOpticalDepth(unit, IVec4(cloudFrame.odSize)).x;
+  r.density = sampleMeanDensity(unit, IVec4(cloudFrame.odSize));
   Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
   Real level = scatLevel(p.centre_m.w * max(r.density, 0.05) * meanRadius, cloudFrame.lut.x);
   r.scattering = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));

@@ -7,10 +7,11 @@
 layout(binding = CLOUD_BINDING_OD) uniform sampler3D odLut;
 layout(binding = CLOUD_BINDING_SCAT) uniform sampler3D scatLut;
 
-// The optical-depth LUT at normalised 4D coordinates (a, b, c, d): two trilinear fetches.
-Vec2 sampleOpticalDepth(Vec4 unit, IVec4 n) {
+// The optical-depth LUT's mean density at normalised 4D coordinates (a, b, c, d): two trilinear
+// fetches (the texture holds only that channel).
+Real sampleMeanDensity(Vec4 unit, IVec4 n) {
   PackedLookup l = odPackedLookup(unit, n);
-  return mix(texture(odLut, l.uvw0).rg, texture(odLut, l.uvw1).rg, l.weight);
+  return mix(texture(odLut, l.uvw0).r, texture(odLut, l.uvw1).r, l.weight);
 }
 
 // (single scattering without phase, multiple scattering) at normalised (x, y, z) and level.

@@ -25,7 +25,7 @@
 #define SCAT_MIN_OPTICAL_RADIUS 0.25   // sigma_t R of the first density level; each level doubles it
 
 // Descriptor bindings of the reference-particle passes (set 0).
-#define CLOUD_BINDING_OD 0         // sampler3D, R16G16_SFLOAT, packed optical-depth LUT
+#define CLOUD_BINDING_OD 0         // sampler3D, R16_SFLOAT, packed optical-depth LUT (its mean density)
 #define CLOUD_BINDING_SCAT 1       // sampler3D, R16G16_SFLOAT, packed (single, multiple) LUT
 #define CLOUD_BINDING_PARAMS 2     // uniform ParticleRenderParams
 #define CLOUD_BINDING_OUTPUT 3     // storage image rgba32f
