@@ -263,8 +263,8 @@ TEST_F(CloudsGpu, ThreeOverlappingEllipsoidsBlendAsOnTheCpu) {
 }
 
 TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
-  // The proxy the rasterizer draws changes with the camera's distance (lib/particle.glsl): the
-  // bounding box's far faces from inside or near a particle, the silhouette polygon from
+  // The proxy the rasterizer draws changes with the camera's distance (lib/particle.glsl): a
+  // rectangle over the whole view from inside or near a particle, the silhouette polygon from
   // further away. Each case matches the ray march pixel by pixel, volume-aware in front of a
   // second particle and alone with plain alpha blending (its own pipeline, the same proxy); a
   // proxy that misses pixels or is culled away loses the particle there. The compute path,

@@ -1660,30 +1660,34 @@ namespace proxy {
 using glm::dvec2;
 using glm::dvec3;
 double cross2(dvec2 a, dvec2 b) { return a.x * b.y - a.y * b.x; }
-dvec3 cubeCorner(int c) { return dvec3((c & 1) ? 1.0 : -1.0, (c & 2) ? 1.0 : -1.0, (c & 4) ? 1.0 : -1.0); }
 }  // namespace proxy
 
-TEST(ProxyGeometry, BoxCoversEveryFaceWoundOutwards) {
-  // The box the vertex shader draws near and inside a particle (lib/particle.glsl, boxCorner):
-  // 12 triangles, two per face, all wound outwards, so culling the near (front) faces keeps
-  // the far ones, which cover the view from inside.
+TEST(ProxyGeometry, NearProxyIsItsRectangleWoundAsABackFace) {
+  // Near or inside a particle the fan draws a clip-space rectangle (lib/particle.glsl,
+  // nearProxyClip): its first two triangles tile the rectangle, the other two are empty, and
+  // every triangle is wound as the polygon's are: clockwise in Vulkan's framebuffer (y down), a
+  // negative area a = -1/2 sum(x_i y_i+1 - x_i+1 y_i), which is a back face for the pipeline's
+  // counter-clockwise front faces, so culling the front faces keeps it.
   using namespace proxy;
-  std::map<std::pair<int, int>, int> faces;  // (axis, sign) -> triangles
-  for (int t = 0; t < 12; ++t) {
-    dvec3 v[3];
-    for (int k = 0; k < 3; ++k) v[k] = cubeCorner(lut::ref::boxCorner(3 * t + k));
-    const dvec3 normal = glm::cross(v[1] - v[0], v[2] - v[0]);
-    const dvec3 centre = (v[0] + v[1] + v[2]) / 3.0;
-    EXPECT_GT(glm::dot(normal, centre), 0.0) << "triangle " << t << " wound inwards";
-    int axis = 0;
-    for (int a = 1; a < 3; ++a)
-      if (std::abs(normal[a]) > std::abs(normal[axis])) axis = a;
-    EXPECT_DOUBLE_EQ(std::abs(normal[axis]), 4.0) << "triangle " << t << " is not half a face";
-    for (int k = 0; k < 3; ++k) EXPECT_EQ(v[k][axis], normal[axis] > 0.0 ? 1.0 : -1.0) << "triangle " << t;
-    ++faces[{axis, normal[axis] > 0.0 ? 1 : -1}];
+  namespace P = lut::ref;
+  const dvec2 lo(-0.3, -1.01), hi(0.8, 0.4);
+  double area = 0.0;
+  for (int t = 0; t < PROXY_POLYGON_TRIANGLES; ++t) {
+    dvec2 v[3];
+    for (int k = 0; k < 3; ++k) v[k] = P::nearProxyClip(lo, hi, 3 * t + k);
+    for (const dvec2& c : v) {
+      EXPECT_TRUE((c.x == lo.x || c.x == hi.x) && (c.y == lo.y || c.y == hi.y)) << "triangle " << t << " leaves the rectangle's corners";
+    }
+    double a = 0.0;
+    for (int k = 0; k < 3; ++k) a -= 0.5 * cross2(v[k], v[(k + 1) % 3]);
+    if (t < 2) {
+      EXPECT_LT(a, 0.0) << "triangle " << t << " is a front face, which culling removes";
+    } else {
+      EXPECT_EQ(a, 0.0) << "triangle " << t << " should be empty";
+    }
+    area += std::abs(a);
   }
-  EXPECT_EQ(faces.size(), 6u);
-  for (const auto& [face, n] : faces) EXPECT_EQ(n, 2);
+  EXPECT_NEAR(area, (hi.x - lo.x) * (hi.y - lo.y), 1e-12) << "the two triangles must tile the rectangle";
 }
 
 TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
@@ -1754,21 +1758,15 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
       polygon.push_back(project(dvec3(c)));
     }
     ASSERT_EQ(int(polygon.size()), PROXY_SIDES);
-    // Every triangle of the fan is wound like the box's faces that face away from the camera
-    // (the ones culling keeps): the same sign of cross(b - a, c - a) . (a - camera).
-    // The box's triangles are wound outwards (BoxCoversEveryFaceWoundOutwards), so those culling
-    // keeps (far faces: outward normal away from the camera) have cross(b - a, c - a) . a > 0
-    // with the camera at the origin; the polygon's must too.
-    for (int t = 0; t < PROXY_VERTICES / 3; ++t) {
+    // Every triangle of the fan is wound as a face turned away from the camera, which culling
+    // the front faces keeps: an outward normal cross(b - a, c - a) pointing away from the camera
+    // at the origin, cross(b - a, c - a) . a > 0 (on the screen, clockwise in Vulkan's
+    // framebuffer, as NearProxyIsItsRectangleWoundAsABackFace checks for the near proxy).
+    ASSERT_EQ(PROXY_VERTICES, 3 * PROXY_POLYGON_TRIANGLES);
+    for (int t = 0; t < PROXY_POLYGON_TRIANGLES; ++t) {
       dvec3 v[3];
       for (int k = 0; k < 3; ++k) v[k] = dvec3(P::silhouettePolygonVertex(centre, ax, ay, az, 3 * t + k));
-      if (t < PROXY_POLYGON_TRIANGLES) {
-        EXPECT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), v[0]), 0.0) << "triangle " << t << " wound like a near face";
-      } else {
-        // The box's remaining vertices: empty triangles, one point, that rasterize no pixel.
-        EXPECT_EQ(v[0], v[1]) << "triangle " << t;
-        EXPECT_EQ(v[0], v[2]) << "triangle " << t;
-      }
+      EXPECT_GT(glm::dot(glm::cross(v[1] - v[0], v[2] - v[0]), v[0]), 0.0) << "triangle " << t << " wound like a near face";
     }
     // Orientation of the projected polygon, then containment of silhouette and surface points.
     double area2 = 0.0;

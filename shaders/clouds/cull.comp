@@ -38,7 +38,7 @@ void main() {
     barrier();
   }
   if (t == 0u) {
-    draw[0] = uint(PROXY_VERTICES);  // vertices: one proxy (lib/particle.glsl)
+    draw[0] = uint(PROXY_VERTICES);  // vertices: one proxy's fan (lib/particle.glsl)
     draw[1] = base;  // instances: the particles in view
     draw[2] = 0u;
     draw[3] = 0u;

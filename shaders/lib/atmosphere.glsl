@@ -520,12 +520,18 @@ CUMULUS_FN Real distanceToGround(AtmosphereParams atm, Vec3 world_m, Vec3 dir) {
   return rayIntersectsGround(atm, r, mu) ? distanceToBottomBoundary(atm, r, mu) : -1.0;
 }
 
+// The unnormalised view ray forward + right x + up y through normalised device coordinates
+// ndc (x right, y up, the image's edges at +-1): affine in ndc, so it interpolates exactly
+// across the screen.
+CUMULUS_FN Vec3 viewRayAtNdc(SkyFrameParams frame, Vec2 ndc) {
+  return Vec3(frame.cameraForward) + Vec3(frame.cameraRight) * (ndc.x * frame.projection.x) +
+         Vec3(frame.cameraUp) * (ndc.y * frame.projection.y);
+}
+
 // View direction through pixel (x, y) (row 0 at the top, pixel centres at +0.5).
 CUMULUS_FN Vec3 viewDirection(SkyFrameParams frame, Vec2 pixel) {
   Vec2 ndc = Vec2(2.0 * pixel.x / frame.projection.z - 1.0, 1.0 - 2.0 * pixel.y / frame.projection.w);
-  Vec3 d = Vec3(frame.cameraForward) + Vec3(frame.cameraRight) * (ndc.x * frame.projection.x) +
-           Vec3(frame.cameraUp) * (ndc.y * frame.projection.y);
-  return normalize(d);
+  return normalize(viewRayAtNdc(frame, ndc));
 }
 
 // The share of the pixel whose centre's ray is `dir` (viewDirection) that the ground covers, for

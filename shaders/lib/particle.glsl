@@ -205,37 +205,47 @@ CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
 // A regular PROXY_SIDES-gon circumscribing that circle in its plane, mapped back to the world,
 // projects onto a polygon circumscribing the projected silhouette (projection from the camera
 // keeps tangency and containment for points in front of it). Nearer than PROXY_MIN_DISTANCE (in
-// radii, also with the camera inside) the caller draws the bounding box instead.
+// radii, also with the camera inside) the same vertices draw a screen rectangle instead
+// (nearProxyClip).
 //
 // Why a hexagon (1.103 x the ellipse's area) and not a tighter polygon: lavapipe shades 4 x 4
 // pixel blocks, once per triangle that touches the block, so a block an inner edge of the fan
 // crosses is shaded twice, and near the fan's apex, where every triangle meets, up to once per
 // triangle. A 14-gon (1.017 x the area, 12 slivers) cost 1.3-1.4 x the hexagon's particle pass
 // (4, 5, 7 and 8 sides measured too: 5-8 within noise of each other, 4 sides, 1.27 x the area,
-// slower). The unused triangles of the 36 vertices the box needs are degenerate (all three
-// vertices at corner 0), which the rasterizer drops before any pixel.
+// slower).
+// Why only the fan's 12 vertices: lavapipe runs the vertex shader and its per-vertex pipeline on
+// one thread, for every vertex of a non-indexed draw; the 36 of the bounding box drawn near the
+// camera before (24 of them empty triangles for the hexagon) cost ~19 ms of a ~93 ms particle pass
+// over the 12 (default scene).
 #define PROXY_SIDES 6
-#define PROXY_POLYGON_TRIANGLES (PROXY_SIDES - 2)  // the fan's; triangles after them are empty
-#define PROXY_VERTICES 36  // 12 triangles: the box's 6 faces (the polygon's fan, then empty ones)
-#if 3 * PROXY_POLYGON_TRIANGLES > PROXY_VERTICES || PROXY_VERTICES != 36
-#error "the polygon's fan must fit in the box's vertices"
-#endif
+#define PROXY_POLYGON_TRIANGLES (PROXY_SIDES - 2)  // the fan's
+#define PROXY_VERTICES (3 * PROXY_POLYGON_TRIANGLES)
 const Real PROXY_MIN_DISTANCE = 1.25;
 
-// Corner (bit 0: +x, bit 1: +y, bit 2: +z of the unit cube) of the box's vertex `vertex`: 12
-// triangles wound counter-clockwise seen from outside (cross(b - a, c - a) points outwards),
-// packed 3 bits per vertex, 9 vertices per word.
-CUMULUS_FN int boxCorner(int vertex) {
-  int word = vertex / 9;
-  int bits = word == 0 ? 112304720 : (word == 1 ? 77992381 : (word == 2 ? 42198770 : 99529634));
-  return (bits >> (3 * (vertex % 9))) & 7;
+// The polygon corner (0 .. PROXY_SIDES - 1) of the fan's vertex `vertex` (0 .. PROXY_VERTICES - 1):
+// triangle t is (0, t + 1, t + 2).
+CUMULUS_FN int proxyFanCorner(int vertex) {
+  int corner = vertex % 3;
+  return corner == 0 ? 0 : vertex / 3 + corner;
+}
+
+// Near a particle (nearer than PROXY_MIN_DISTANCE radii, or inside it) its silhouette is no
+// ellipse, or none at all: the fan then covers a rectangle of clip space, x and y in
+// [lo, hi] (x right, y down), as its first two triangles (corners 3 to 5 are corner 3, so the
+// other two are empty): clouds/particles.vert draws the whole view so.
+// The corners go round with the angle from +x towards +y, which in Vulkan's framebuffer (y down)
+// is clockwise: a back face, as the polygon's triangles are, which culling the front faces keeps.
+CUMULUS_FN Vec2 nearProxyClip(Vec2 lo, Vec2 hi, int vertex) {
+  int corner = min(proxyFanCorner(vertex), 3);
+  return Vec2(corner == 1 || corner == 2 ? hi.x : lo.x, corner >= 2 ? hi.y : lo.y);
 }
 
 // Vertex `vertex` (0 .. PROXY_VERTICES - 1) of the silhouette polygon of the ellipsoid with
 // centre `centre` and semi-axes ax, ay, az (orthogonal; unit direction x radius) in a frame with
 // the camera at the origin, as (position, 1); (0, 0, 0, 0) when the camera is too near for it.
-// Triangles are wound like the bounding box's far faces: cross(b - a, c - a) points away from
-// the camera.
+// Triangles are wound as faces turned away from the camera: cross(b - a, c - a) points away from
+// it.
 CUMULUS_FN Vec4 silhouettePolygonVertex(Vec3 centre, Vec3 ax, Vec3 ay, Vec3 az, int vertex) {
   Vec3 e = Vec3(dot(-centre, ax) / dot(ax, ax), dot(-centre, ay) / dot(ay, ay), dot(-centre, az) / dot(az, az));
   Real d2 = dot(e, e);
@@ -243,10 +253,7 @@ CUMULUS_FN Vec4 silhouettePolygonVertex(Vec3 centre, Vec3 ax, Vec3 ay, Vec3 az, 
   Vec3 n = e / sqrt(d2);
   Vec3 u = normalize(cross(n, abs(n.y) < 0.9 ? Vec3(0.0, 1.0, 0.0) : Vec3(1.0, 0.0, 0.0)));
   Vec3 v = cross(u, n);  // cross(u, v) = -n: away from the camera
-  if (vertex >= 3 * PROXY_POLYGON_TRIANGLES) vertex = 0;  // an empty triangle
-  int corner = vertex % 3;
-  int index = corner == 0 ? 0 : vertex / 3 + corner;
-  Real angle = 2.0 * PARTICLE_PI * Real(index) / Real(PROXY_SIDES);
+  Real angle = 2.0 * PARTICLE_PI * Real(proxyFanCorner(vertex)) / Real(PROXY_SIDES);
   Real radius = sqrt(1.0 - 1.0 / d2) / cos(PARTICLE_PI / Real(PROXY_SIDES));
   Vec3 x = e / d2 + (u * cos(angle) + v * sin(angle)) * radius;
   return Vec4(centre + ax * x.x + ay * x.y + az * x.z, 1.0);
