@@ -358,8 +358,12 @@ Result<RenderOutput> Renderer::renderView(const RenderRequest& request, const Vi
   CUMULUS_TRY(recorded);
   phases.lap("wall.device");  // submission to completion: the device passes above, as the host saw them
   CUMULUS_ASSIGN(out.passes, timer_.results(*ctx_));
-  out.image = image::FloatImage(int(size.width), int(size.height));
-  std::memcpy(out.image.rgba.data(), readback_.mapped(), out.image.rgba.size() * sizeof(float));
+  // Copied straight from the mapped buffer: a zero-filled image overwritten after would touch
+  // every page twice.
+  const float* texels = static_cast<const float*>(readback_.mapped());
+  out.image.width = int(size.width);
+  out.image.height = int(size.height);
+  out.image.rgba.assign(texels, texels + size_t(size.width) * size.height * 4);
   phases.lap("cpu.readback");
   out.passes.insert(out.passes.end(), phases.phases.begin(), phases.phases.end());
   out.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
