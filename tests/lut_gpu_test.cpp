@@ -77,10 +77,12 @@ TEST_F(LutGpu, PackedLookupsEqualTheCpuInterpolation) {
   constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
   const vk::BindingDecl decls[] = {{CLOUD_BINDING_OD, kSampled},
                                    {CLOUD_BINDING_SCAT, kSampled},
+                                   {CLOUD_BINDING_SCAT_MULTIPLE, kSampled},
                                    {CLOUD_BINDING_QUERIES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                                    {CLOUD_BINDING_RESULTS, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}};
   const vk::Bind binds[] = {vk::Bind::sampled(CLOUD_BINDING_OD, tex->opticalDepth(), tex->opticalDepthSampler()),
                             vk::Bind::sampled(CLOUD_BINDING_SCAT, tex->scattering(), tex->scatteringSampler()),
+                            vk::Bind::sampled(CLOUD_BINDING_SCAT_MULTIPLE, tex->multipleScattering(), tex->scatteringSampler()),
                             vk::Bind::buffer_(CLOUD_BINDING_QUERIES, *qbuf), vk::Bind::buffer_(CLOUD_BINDING_RESULTS, *rbuf)};
   const std::vector<glm::vec4> results = runQueries("lut/lookup_test.comp", decls, binds, *rbuf, queries.size());
   ASSERT_EQ(results.size(), queries.size());

@@ -13,7 +13,7 @@ constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorageImage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr VkDescriptorType kInput = VK_DESCRIPTOR_TYPE_INPUT_ATTACHMENT;
 #define CLOUD_PARTICLE_BINDINGS                                                                             \
-  {CLOUD_BINDING_OD, kSampled}, {CLOUD_BINDING_SCAT, kSampled},                                              \
+  {CLOUD_BINDING_OD, kSampled}, {CLOUD_BINDING_SCAT, kSampled}, {CLOUD_BINDING_SCAT_MULTIPLE, kSampled},    \
       {CLOUD_BINDING_PARTICLES, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},                                          \
       {CLOUD_BINDING_FRAME, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                              \
       {CLOUD_BINDING_ATMOSPHERE, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},                                         \
@@ -305,6 +305,7 @@ Status CloudPass::record(VkCommandBuffer cmd, const lut::CloudLutTextures& luts,
   CUMULUS_ASSIGN(arena_, vk::DescriptorArena::create(ctx_, 6));
   std::vector<Bind> pb = {Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
                           Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
+                          Bind::sampled(CLOUD_BINDING_SCAT_MULTIPLE, luts.multipleScattering(), luts.scatteringSampler()),
                           Bind::buffer_(CLOUD_BINDING_PARTICLES, particleBuffer_),
                           Bind::buffer_(CLOUD_BINDING_FRAME, frameBuffer_),
                           Bind::buffer_(CLOUD_BINDING_ATMOSPHERE, atm.paramsBuffer()),

@@ -20,19 +20,22 @@ Result<CloudLutTextures> CloudLutTextures::create(vk::Context& ctx, const CloudL
   CUMULUS_TRY(out.od_.upload(ctx, od.data(), od.size() * sizeof(uint16_t)));
 
   const glm::ivec3 sps = ref::scatPackedSize(out.scatSize_);
-  std::vector<uint16_t> sc(size_t(sps.x) * sps.y * sps.z * 2);
+  std::vector<uint16_t> single(size_t(sps.x) * sps.y * sps.z), multiple(single.size());
   const glm::ivec4 m = out.scatSize_;
   for (int l = 0; l < m.w; ++l)
     for (int z = 0; z < m.z; ++z)
       for (int y = 0; y < m.y; ++y)
         for (int x = 0; x < m.x; ++x) {
           const size_t src = t.scattering.index(x, y, z, l);
-          const size_t o = ((size_t(l * m.z + z) * sps.y + y) * sps.x + x) * 2;
-          sc[o] = glm::packHalf1x16(t.scattering.single[src]);
-          sc[o + 1] = glm::packHalf1x16(t.scattering.multiple[src]);
+          const size_t o = (size_t(l * m.z + z) * sps.y + y) * sps.x + x;
+          single[o] = glm::packHalf1x16(t.scattering.single[src]);
+          multiple[o] = glm::packHalf1x16(t.scattering.multiple[src]);
         }
-  CUMULUS_ASSIGN(out.scat_, vk::Image::create(ctx, {uint32_t(sps.x), uint32_t(sps.y), uint32_t(sps.z)}, VK_FORMAT_R16G16_SFLOAT, usage, true));
-  CUMULUS_TRY(out.scat_.upload(ctx, sc.data(), sc.size() * sizeof(uint16_t)));
+  const vk::Extent3 scatExtent{uint32_t(sps.x), uint32_t(sps.y), uint32_t(sps.z)};
+  CUMULUS_ASSIGN(out.scat_, vk::Image::create(ctx, scatExtent, VK_FORMAT_R16_SFLOAT, usage, true));
+  CUMULUS_TRY(out.scat_.upload(ctx, single.data(), single.size() * sizeof(uint16_t)));
+  CUMULUS_ASSIGN(out.multipleScat_, vk::Image::create(ctx, scatExtent, VK_FORMAT_R16_SFLOAT, usage, true));
+  CUMULUS_TRY(out.multipleScat_.upload(ctx, multiple.data(), multiple.size() * sizeof(uint16_t)));
 
   // Optical depth: start azimuth (v) is periodic; a, c are clamped inside their blocks by the lookup.
   CUMULUS_ASSIGN(out.odSampler_, vk::createLinearSampler(ctx, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE,
@@ -47,6 +50,7 @@ Result<ParticleRender> renderParticle(vk::Context& ctx, const CloudLutTextures& 
   const uint32_t w = uint32_t(params.projection.z), h = uint32_t(params.projection.w);
   constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
   const vk::BindingDecl decls[] = {{CLOUD_BINDING_SCAT, kSampled},
+                                   {CLOUD_BINDING_SCAT_MULTIPLE, kSampled},
                                    {CLOUD_BINDING_OD, kSampled},
                                    {CLOUD_BINDING_PARAMS, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER},
                                    {CLOUD_BINDING_OUTPUT, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}};
@@ -57,6 +61,7 @@ Result<ParticleRender> renderParticle(vk::Context& ctx, const CloudLutTextures& 
   CUMULUS_ASSIGN(vk::Image target, vk::Image::create(ctx, {w, h, 1}, VK_FORMAT_R32G32B32A32_SFLOAT, VK_IMAGE_USAGE_STORAGE_BIT));
   CUMULUS_ASSIGN(vk::DescriptorArena arena, vk::DescriptorArena::create(ctx, 1));
   const vk::Bind binds[] = {vk::Bind::sampled(CLOUD_BINDING_SCAT, luts.scattering(), luts.scatteringSampler()),
+                            vk::Bind::sampled(CLOUD_BINDING_SCAT_MULTIPLE, luts.multipleScattering(), luts.scatteringSampler()),
                             vk::Bind::sampled(CLOUD_BINDING_OD, luts.opticalDepth(), luts.opticalDepthSampler()),
                             vk::Bind::buffer_(CLOUD_BINDING_PARAMS, ubo),
                             vk::Bind::storageImage(CLOUD_BINDING_OUTPUT, target)};

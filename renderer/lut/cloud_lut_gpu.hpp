@@ -20,11 +20,13 @@ static_assert(sizeof(CloudFrameParams) == 17 * 16, "CloudFrameParams must match 
 
 class CloudLutTextures {
  public:
-  // Uploads both LUTs, packed into 3D (shaders/lib/particle.glsl): the optical depth's mean density as
-  // R16_SFLOAT, the scattering (single, multiple) as R16G16_SFLOAT.
+  // Uploads both LUTs, packed into 3D (shaders/lib/particle.glsl), as R16_SFLOAT textures of one
+  // channel each: the optical depth's mean density, single scattering, multiple scattering. The
+  // particle shading reads only the first two (lavapipe: smaller textures, fewer cache misses).
   static Result<CloudLutTextures> create(vk::Context& ctx, const CloudLutTables& tables);
   const vk::Image& opticalDepth() const { return od_; }
-  const vk::Image& scattering() const { return scat_; }
+  const vk::Image& scattering() const { return scat_; }  // single scattering
+  const vk::Image& multipleScattering() const { return multipleScat_; }
   VkSampler opticalDepthSampler() const { return odSampler_.get(); }
   VkSampler scatteringSampler() const { return scatSampler_.get(); }
   glm::ivec4 opticalDepthSize() const { return odSize_; }
@@ -32,7 +34,7 @@ class CloudLutTextures {
   double minOpticalRadius() const { return minOpticalRadius_; }
 
  private:
-  vk::Image od_, scat_;
+  vk::Image od_, scat_, multipleScat_;
   vk::UniqueSampler odSampler_, scatSampler_;
   glm::ivec4 odSize_{0}, scatSize_{0};
   double minOpticalRadius_ = 0.0;

@@ -4,8 +4,6 @@
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
-#include <string>
-#include <utility>
 
 #include "common/log.hpp"
 
@@ -127,10 +125,8 @@ std::vector<std::string> checkDevice(VkPhysicalDevice pd, uint32_t* queueFamilyO
     why.push_back("cannot use R32G32B32A32_SFLOAT as storage image, colour attachment and transfer source/target");
   const VkFormatFeatureFlags needLut = VK_FORMAT_FEATURE_SAMPLED_IMAGE_BIT | VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT |
                                        VK_FORMAT_FEATURE_TRANSFER_DST_BIT;
-  for (auto [format, name] : {std::pair{VK_FORMAT_R16_SFLOAT, "R16_SFLOAT"}, std::pair{VK_FORMAT_R16G16_SFLOAT, "R16G16_SFLOAT"}}) {
-    vkGetPhysicalDeviceFormatProperties(pd, format, &fp);
-    if ((fp.optimalTilingFeatures & needLut) != needLut) why.push_back(std::string("cannot sample ") + name + " images with linear filtering");
-  }
+  vkGetPhysicalDeviceFormatProperties(pd, VK_FORMAT_R16_SFLOAT, &fp);
+  if ((fp.optimalTilingFeatures & needLut) != needLut) why.push_back("cannot sample R16_SFLOAT images with linear filtering");
   return why;
 }
 
@@ -145,7 +141,7 @@ const std::vector<Requirement>& deviceRequirements() {
       {"dynamicRendering", "graphics passes render without VkRenderPass objects"},
       {"maintenance4", "glslang's SPIR-V 1.6 output declares workgroup sizes with LocalSizeId"},
       {"R32G32B32A32_SFLOAT storage/colour/transfer", "atmosphere LUTs and the HDR frame are float32 RGBA"},
-      {"R16_SFLOAT and R16G16_SFLOAT sampled with linear filtering", "the reference-particle LUTs are 3D textures filtered in hardware"},
+      {"R16_SFLOAT sampled with linear filtering", "the reference-particle LUTs are 3D textures filtered in hardware"},
   };
   return r;
 }

@@ -6,6 +6,7 @@
 
 layout(binding = CLOUD_BINDING_OD) uniform sampler3D odLut;
 layout(binding = CLOUD_BINDING_SCAT) uniform sampler3D scatLut;
+layout(binding = CLOUD_BINDING_SCAT_MULTIPLE) uniform sampler3D multipleScatLut;
 
 // The optical-depth LUT's mean density at normalised 4D coordinates (a, b, c, d): two trilinear
 // fetches (the texture holds only that channel).
@@ -17,6 +18,7 @@ Real sampleMeanDensity(Vec4 unit, IVec4 n) {
 // (single scattering without phase, multiple scattering) at normalised (x, y, z) and level.
 Vec2 sampleScattering(Vec3 unit, Real level, IVec4 n) {
   ScatLookup l = scatPackedLookup(unit, level, n);
-  Vec2 v = mix(texture(scatLut, l.uvw0).rg, texture(scatLut, l.uvw1).rg, l.weight);
+  Vec2 v = Vec2(mix(texture(scatLut, l.uvw0).r, texture(scatLut, l.uvw1).r, l.weight),
+                mix(texture(multipleScatLut, l.uvw0).r, texture(multipleScatLut, l.uvw1).r, l.weight));
   return Vec2(v.x * l.thinScale, v.y * l.thinScale * l.thinScale);
 }

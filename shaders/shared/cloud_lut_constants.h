@@ -26,7 +26,8 @@
 
 // Descriptor bindings of the reference-particle passes (set 0).
 #define CLOUD_BINDING_OD 0         // sampler3D, R16_SFLOAT, packed optical-depth LUT (its mean density)
-#define CLOUD_BINDING_SCAT 1       // sampler3D, R16G16_SFLOAT, packed (single, multiple) LUT
+#define CLOUD_BINDING_SCAT 1       // sampler3D, R16_SFLOAT, packed single-scattering LUT
+#define CLOUD_BINDING_SCAT_MULTIPLE 26  // sampler3D, R16_SFLOAT, packed multiple-scattering LUT (after shared/cloud_bindings.h's)
 #define CLOUD_BINDING_PARAMS 2     // uniform ParticleRenderParams
 #define CLOUD_BINDING_OUTPUT 3     // storage image rgba32f
 #define CLOUD_BINDING_QUERIES 4    // tests: storage buffer of lookup coordinates
