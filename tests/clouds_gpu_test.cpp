@@ -286,7 +286,7 @@ TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
       {"camera inside", {forward * 1.0, axes, {3.0, 2.5, 4.0}, 0.3, 1.0}, 0.0, 1.0},
       {"inside the box, outside the ellipsoid", {forward * 2.8 - right * 2.1 - up * 1.75, axes, {3.0, 2.5, 4.0}, 0.4, 1.0}, 1.0,
        lut::ref::PROXY_MIN_DISTANCE},
-      {"just beyond the box threshold", {forward * 5.4 + right * 0.5, axes, {3.0, 2.5, 4.0}, 0.4, 1.0},
+      {"just beyond the near threshold", {forward * 5.4 + right * 0.5, axes, {3.0, 2.5, 4.0}, 0.4, 1.0},
        lut::ref::PROXY_MIN_DISTANCE, 1.5},
   };
   for (const Case& c : cases) {
@@ -319,6 +319,38 @@ TEST_F(CloudsGpu, CameraInsideOrNearAParticle) {
         EXPECT_EQ(failures, 0);
         EXPECT_GT(covered, request_.output.width * request_.output.height / 10) << "the particle must fill part of the view";
       }
+}
+
+TEST_F(CloudsGpu, TheSunGridImageGrowsWithTheParticles) {
+  // Each particle's grid of sun depth readings is a square of the grid image, 256 squares to a
+  // row (lib/sun_depth.glsl, sunGridImageSize): a pass that drew fewer particles before must grow
+  // the image when more come, or light.comp's stores and the shading's loads for the particles
+  // beyond it would fall outside the image. It never shrinks (fewer particles fit).
+  const Ellipsoid small{glm::dvec3(0.0, 2.0, 400.0), glm::dmat3(1.0), {2.0, 2.0, 2.0}, 0.1, 1.0};
+  for (CloudPass* pass : {pass_, computePass_}) {
+    SCOPED_TRACE(toString(pass->path()));
+    for (auto [count, rows] : {std::pair{1, 1}, std::pair{CLOUD_SUN_GRID_TILES_PER_ROW + 44, 2}, std::pair{2, 2}}) {
+      render(std::vector<Ellipsoid>(size_t(count), small), Blending::Volume, 1, pass);
+      EXPECT_EQ(pass->sunGrid().extent().width, uint32_t(CLOUD_SUN_GRID_TILES_PER_ROW * CLOUD_SUN_GRID)) << count << " particles";
+      EXPECT_GE(pass->sunGrid().extent().height, uint32_t(rows * CLOUD_SUN_GRID)) << count << " particles";
+    }
+    EXPECT_EQ(pass->sunGrid().extent().height, uint32_t(2 * CLOUD_SUN_GRID)) << "the image grew more than needed";
+  }
+}
+
+TEST_F(CloudsGpu, MoreParticlesThanTheSunGridImageHoldsIsAClearError) {
+  // One more particle than a grid image of the device's largest height holds: refused before
+  // anything is allocated, with both numbers in the message.
+  const uint32_t limit = gpu().properties().limits.maxImageDimension2D;
+  const size_t count = size_t(limit / CLOUD_SUN_GRID) * CLOUD_SUN_GRID_TILES_PER_ROW + 1;
+  const std::vector<lut::gpu::CloudParticle> particles(count);
+  lut::gpu::CloudFrameParams cf{};
+  const auto st = pass_->upload(particles, cf, {96, 72, 1}, 1, Blending::Volume);
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.error().kind, ErrorKind::InvalidArgument);
+  EXPECT_NE(st.error().message.find(std::to_string(count) + " cloud particles need a sun grid image"), std::string::npos)
+      << st.error().message;
+  EXPECT_NE(st.error().message.find(std::to_string(limit)), std::string::npos) << st.error().message;
 }
 
 TEST_F(CloudsGpu, OrderedCompactionKeepsThoseInViewInOrder) {

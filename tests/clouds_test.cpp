@@ -1710,7 +1710,7 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     return dvec3(s * std::cos(phi), z, s * std::sin(phi));
   };
   double worstRatio = 0.0, sumRatio = 0.0;
-  int polygons = 0, boxes = 0, wide = 0, totalOutside = 0, firstBad = -1;
+  int polygons = 0, nearOnes = 0, wide = 0, totalOutside = 0, firstBad = -1;
   for (int trial = 0; trial < 300; ++trial) {
     const dvec3 a0 = unitVector();
     const dvec3 a1 = glm::normalize(glm::cross(a0, unitVector()));
@@ -1723,8 +1723,8 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
     const dvec3 e(glm::dot(-centre, a0) / radii.x, glm::dot(-centre, a1) / radii.y, glm::dot(-centre, a2) / radii.z);
     const glm::dvec4 first = P::silhouettePolygonVertex(centre, ax, ay, az, 0);
     if (glm::length(e) < P::PROXY_MIN_DISTANCE) {
-      EXPECT_EQ(first.w, 0.0) << "near or inside: the box is drawn";
-      ++boxes;
+      EXPECT_EQ(first.w, 0.0) << "near or inside: the near rectangle is drawn";
+      ++nearOnes;
       continue;
     }
     ASSERT_EQ(first.w, 1.0);
@@ -1809,12 +1809,12 @@ TEST(ProxyGeometry, SilhouettePolygonCoversTheEllipsoidTightly) {
   }
   EXPECT_EQ(totalOutside, 0) << "points of the ellipsoid outside its polygon (first in trial " << firstBad << ")";
   EXPECT_GT(polygons - wide, 200);
-  EXPECT_GT(boxes, 5);
+  EXPECT_GT(nearOnes, 5);
   EXPECT_LT(worstRatio, kMaxAreaRatio);
   const double meanRatio = sumRatio / std::max(polygons - wide, 1);
   EXPECT_LT(meanRatio, kMaxMeanAreaRatio);
-  std::printf("silhouette polygons: %d (%d too wide to project; boxes %d), area / silhouette area: worst %.4f, mean %.4f\n",
-              polygons, wide, boxes, worstRatio, meanRatio);
+  std::printf("silhouette polygons: %d (%d too wide to project; near ones %d), area / silhouette area: worst %.4f, mean %.4f\n",
+              polygons, wide, nearOnes, worstRatio, meanRatio);
 }
 
 }  // namespace

@@ -100,10 +100,10 @@ Result<std::unique_ptr<CloudPass>> CloudPass::create(vk::Context& ctx, BlendPath
                                              "(VK_EXT_rasterization_order_attachment_access), which this device lacks");
   p->path_ = path == BlendPath::Auto ? (ctx.rasterOrderColorAccess() ? BlendPath::RasterOrder : BlendPath::Compute) : path;
   vk::GraphicsState state;
-  // The triangles wind counter-clockwise seen from outside in world space, and the projection
-  // keeps that on screen, so "front" faces are the near ones: culling them draws each box's far
-  // faces, which also cover the screen when the camera is inside the box (the silhouette
-  // polygons are wound like far faces; ProxyGeometry.* and CloudsGpu.CameraInsideOrNearAParticle).
+  // Every proxy triangle is wound as a face turned away from the camera (lib/particle.glsl: the
+  // silhouette polygon's fan, and the clip-space rectangle drawn near or inside a particle), which
+  // is a back face with counter-clockwise front faces: culling the front faces keeps them all and
+  // drops nothing else (ProxyGeometry.* and CloudsGpu.CameraInsideOrNearAParticle).
   state.cullMode = VK_CULL_MODE_FRONT_BIT;
   state.premultipliedBlend = true;
   CUMULUS_ASSIGN(p->particles_, vk::Program::graphics(ctx, "clouds/particles.vert", "clouds/particles.frag",
@@ -143,6 +143,12 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
   // Rounded up: the viewport maps the whole frame onto it either way.
   const vk::Extent3 size{(outputSize.width + uint32_t(downscale) - 1) / uint32_t(downscale),
                          (outputSize.height + uint32_t(downscale) - 1) / uint32_t(downscale), 1};
+  // Before any allocation: the particles' grids of sun depth readings must fit in one image.
+  const glm::ivec2 gridSize = sundepth::sunGridImageSize(uint32_t(particles.size()));
+  if (uint32_t(gridSize.y) > ctx_.properties().limits.maxImageDimension2D)
+    return makeError(ErrorKind::InvalidArgument, std::to_string(particles.size()) + " cloud particles need a sun grid image " +
+                                                     std::to_string(gridSize.y) + " texels high; this device allows " +
+                                                     std::to_string(ctx_.properties().limits.maxImageDimension2D));
   blending_ = blending;
   const VkDeviceSize bytes = std::max<VkDeviceSize>(1, particles.size()) * sizeof(lut::gpu::CloudParticle);
   if (!particleBuffer_.get() || particleBuffer_.size() < bytes) {
@@ -161,11 +167,6 @@ Status CloudPass::upload(const std::vector<lut::gpu::CloudParticle>& particles, 
                                                       vk::Buffer::Memory::DeviceLocal));
   }
   // Each particle's grid of sun depth readings, laid out by the shaders' sunGridNodeTexel.
-  const glm::ivec2 gridSize = sundepth::sunGridImageSize(uint32_t(particles.size()));
-  if (uint32_t(gridSize.y) > ctx_.properties().limits.maxImageDimension2D)
-    return makeError(ErrorKind::InvalidArgument, std::to_string(particles.size()) + " cloud particles need a sun grid image " +
-                                                     std::to_string(gridSize.y) + " texels high; this device allows " +
-                                                     std::to_string(ctx_.properties().limits.maxImageDimension2D));
   if (!sunGrid_.get() || sunGrid_.extent().height < uint32_t(gridSize.y)) {
     sunGrid_ = vk::Image();
     CUMULUS_ASSIGN(sunGrid_, vk::Image::create(ctx_, {uint32_t(gridSize.x), uint32_t(gridSize.y), 1}, VK_FORMAT_R32G32B32A32_SFLOAT,

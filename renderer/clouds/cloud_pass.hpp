@@ -61,6 +61,7 @@ class CloudPass {
   // The premultiplied (radiance, opacity) of the clouds at the particles' resolution, after
   // record() (RGBA16F).
   const vk::Image& clouds() const { return cloudTarget_; }
+  const vk::Image& sunGrid() const { return sunGrid_; }  // for tests: its size follows the particle count
 
  private:
   explicit CloudPass(vk::Context& ctx) : ctx_(ctx) {}

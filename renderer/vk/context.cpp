@@ -9,6 +9,7 @@
 
 namespace cumulus::vk {
 namespace {
+constexpr uint32_t kStorageImagesPerStage = 8;
 
 constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
 constexpr VkFormat kLutFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
@@ -108,6 +109,11 @@ std::vector<std::string> checkDevice(VkPhysicalDevice pd, uint32_t* queueFamilyO
   if (!foundQueue) why.push_back("has no queue family with both graphics and compute");
   else if (!foundTimestamps) why.push_back("its graphics+compute queue has no timestamp support");
   if (props.limits.timestampPeriod <= 0.0f) why.push_back("reports no timestamp period");
+  // The cloud composite, the shafts and the portable blend each bind 8 storage images (Vulkan
+  // guarantees 4).
+  if (props.limits.maxPerStageDescriptorStorageImages < kStorageImagesPerStage)
+    why.push_back("allows " + std::to_string(props.limits.maxPerStageDescriptorStorageImages) + " storage images per shader stage, " +
+                  "fewer than the cloud passes' " + std::to_string(kStorageImagesPerStage));
 
   if (props.apiVersion >= VK_API_VERSION_1_3) {
     VkPhysicalDeviceVulkan13Features f13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
@@ -142,6 +148,7 @@ const std::vector<Requirement>& deviceRequirements() {
       {"maintenance4", "glslang's SPIR-V 1.6 output declares workgroup sizes with LocalSizeId"},
       {"R32G32B32A32_SFLOAT storage/colour/transfer", "atmosphere LUTs and the HDR frame are float32 RGBA"},
       {"R16_SFLOAT sampled with linear filtering", "the reference-particle LUTs are 3D textures filtered in hardware"},
+      {"8 storage images per shader stage", "the cloud composite, the light shafts and the portable blend bind 8 each"},
   };
   return r;
 }

@@ -10,7 +10,9 @@
 #else
 #define CLOUD_VARYING in
 #endif
-layout(location = 0) CLOUD_VARYING vec3 varyingViewPos;  // camera-relative position on the proxy (polygon or box)
+// The fragment's view ray, unnormalised: the camera-relative point on the silhouette polygon, or
+// near a particle the view ray through the screen point (viewRayAtNdc). Only its direction counts.
+layout(location = 0) CLOUD_VARYING vec3 varyingViewPos;
 layout(location = 1) flat CLOUD_VARYING uint varyingIndex;  // the particle's index (its grid of sun depth readings)
 layout(location = 2) flat CLOUD_VARYING vec4 varyingLight[5];      // CloudParticleLight, member by member
 layout(location = 7) flat CLOUD_VARYING vec4 varyingParticle[6];   // CloudParticle, member by member

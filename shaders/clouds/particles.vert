@@ -1,8 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Each particle is drawn as a polygon around its silhouette (silhouettePolygonVertex in
-// lib/particle.glsl), or as a screen rectangle around its box when the camera is near or inside
-// it (nearProxyClip; PROXY_VERTICES vertices from gl_VertexIndex, no vertex buffers); the particle and its light
+// lib/particle.glsl), or as a rectangle over the whole view when the camera is near or inside it
+// (nearProxyClip; PROXY_VERTICES vertices from gl_VertexIndex, no vertex buffers); the particle and its light
 // (clouds/light.comp) are passed on flat (clouds/particle_varyings.glsl). Instance i draws the i-th
 // particle in view (clouds/cull.comp), so the instance order is still back to front.
 #include "clouds/common.glsl"

@@ -216,8 +216,8 @@ CUMULUS_FN ScatLookup scatPackedLookup(Vec3 unit, Real level, IVec4 n) {
 // slower).
 // Why only the fan's 12 vertices: lavapipe runs the vertex shader and its per-vertex pipeline on
 // one thread, for every vertex of a non-indexed draw; the 36 of the bounding box drawn near the
-// camera before (24 of them empty triangles for the hexagon) cost ~19 ms of a ~93 ms particle pass
-// over the 12 (default scene).
+// camera before (24 of them empty triangles for the hexagon) cost ~12-19 ms of a ~90 ms particle
+// pass over the 12 (default scene, two measurements).
 #define PROXY_SIDES 6
 #define PROXY_POLYGON_TRIANGLES (PROXY_SIDES - 2)  // the fan's
 #define PROXY_VERTICES (3 * PROXY_POLYGON_TRIANGLES)
