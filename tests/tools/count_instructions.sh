@@ -33,18 +33,20 @@ done
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
+# One render of binary $1 (the n-th) under cachegrind, its counts written to $2.
+render_counted() {
+  valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file="$2" "$1" render "${scene[@]}" \
+    -o "$work/image-$n" --format png --quiet > "$work/log-$n" 2>&1 ||
+    { echo "$0: '$1' failed under valgrind:" >&2; tail -20 "$work/log-$n" >&2; exit 1; }
+}
+
 first=""
 n=0
 for bin in "$@"; do
   n=$((n + 1))
   export MESA_SHADER_CACHE_DIR="$work/shaders-$n"
-  run() {
-    valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file="$1" "$bin" render "${scene[@]}" \
-      -o "$work/image-$n" --format png --quiet > "$work/log-$n" 2>&1 ||
-      { echo "$0: '$bin' failed under valgrind:" >&2; tail -20 "$work/log-$n" >&2; exit 1; }
-  }
-  run "$work/warm-$n.out"
-  run "$work/count-$n.out"
+  render_counted "$bin" "$work/warm-$n.out"
+  render_counted "$bin" "$work/count-$n.out"
   total=$(awk '/^summary:/ {print $2}' "$work/count-$n.out")
   if [[ -z "$first" ]]; then
     first=$total
