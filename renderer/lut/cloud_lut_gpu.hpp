@@ -22,8 +22,8 @@ class CloudLutTextures {
  public:
   // Uploads the LUTs, packed into 3D (shaders/lib/particle.glsl), as R16_SFLOAT textures of one
   // channel each: the optical depth's mean density, single scattering, multiple scattering. The
-  // particle shading reads only the first two (lavapipe: smaller textures, fewer cache misses;
-  // its shader samples the third too, in particleRay, and the compiler drops the unused fetch).
+  // particle shading reads only the first two (lavapipe: smaller textures, fewer cache misses);
+  // clouds/light.comp reads the third.
   static Result<CloudLutTextures> create(vk::Context& ctx, const CloudLutTables& tables);
   const vk::Image& opticalDepth() const { return od_; }
   const vk::Image& scattering() const { return scat_; }  // single scattering

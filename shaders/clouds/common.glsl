@@ -49,21 +49,28 @@ Vec3 toParticleUnits(CloudParticle p, Vec3 v) {
 
 // The reference-particle LUTs along one ray entering the particle's unit sphere at `entry`
 // along unit `localDir`, with the sun at unit `sunLocal` (all in its unit frame): the mean
-// density along the chord (optical-depth LUT, at the particle's rotation), and (single
-// scattering without phase, multiple scattering) of the homogeneous-sphere LUTs at the optical
-// radius that density gives.
+// density along the chord (optical-depth LUT, at the particle's rotation), and where the
+// homogeneous-sphere scattering LUTs are read for it (at the optical radius that density gives).
+// The particle shading reads single scattering only (particleSingleScattering), clouds/light.comp
+// multiple scattering only.
 struct ParticleRay {
   Real density;
-  Vec2 scattering;
+  Vec3 scatUnit;
+  Real level;     // of the scattering LUTs
 };
 ParticleRay particleRay(CloudParticle p, Vec3 entry, Vec3 localDir, Vec3 sunLocal) {
   ParticleRay r;
   Vec4 unit = odRotateUnit(odUnitFromAngles(odAnglesFromRay(entry, localDir)), p.extra.x);
   r.density = sampleMeanDensity(unit, IVec4(cloudFrame.odSize));
   Real meanRadius = (p.axisX.w + p.axisY.w + p.axisZ.w) / 3.0;
-  Real level = scatLevel(p.centre_m.w * max(r.density, 0.05) * meanRadius, cloudFrame.lut.x);
-  r.scattering = sampleScattering(scatUnitFromRay(entry, localDir, sunLocal), level, IVec4(cloudFrame.scatSize));
+  r.level = scatLevel(p.centre_m.w * max(r.density, 0.05) * meanRadius, cloudFrame.lut.x);
+  r.scatUnit = scatUnitFromRay(entry, localDir, sunLocal);
   return r;
+}
+// Single scattering without phase, and multiple scattering, along the ray.
+Real particleSingleScattering(ParticleRay r) { return sampleSingleScattering(r.scatUnit, r.level, IVec4(cloudFrame.scatSize)); }
+Real particleMultipleScattering(ParticleRay r) {
+  return sampleMultipleScattering(r.scatUnit, r.level, IVec4(cloudFrame.scatSize));
 }
 
 // The sun depth maps' reading (lib/sun_depth.glsl, sunDepthReadCascade) for a point of particle

@@ -36,7 +36,7 @@ Real meanMultipleScatteringPerOpacity(CloudParticle p) {
     Vec3 entry = (t1 * cos(phi) + t2 * sin(phi)) * r - localDir * sqrt(1.0 - r * r);
     // The lookup clouds/shading.glsl makes for a pixel.
     ParticleRay ray = particleRay(p, entry, localDir, sunLocal);
-    sumMultiple += ray.scattering.y;
+    sumMultiple += particleMultipleScattering(ray);
     sumOpacity += 1.0 - exp(-sigma * ray.density * 2.0 * sqrt(1.0 - r * r) * metresPerUnit);
   }
   return sumOpacity > 1e-6 ? sumMultiple / sumOpacity : 0.0;

@@ -72,7 +72,6 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // the world length of the (cut) chord; scattering from the homogeneous-sphere LUTs.
     ParticleRay ray = particleRay(p, entry, normalize(dq), normalize(sunQ));
     Real density = ray.density;
-    Vec2 s = ray.scattering;
     // The outline broken into billows (lib/silhouette.glsl): near the rim (of the sphere, or of
     // the flat base where it shortens the chord) the opacity falls to 0 inside a noisy rim.
     Real e = silhouetteRim(chord.rho2, (t1Solid - t0Solid) / (2.0 * halfChord));
@@ -163,7 +162,7 @@ ParticleFragment shadeParticle(CloudParticle p, Vec3 dir, Real ground, ParticleL
     // its light goes with its opacity (outline x), or a rim of almost no opacity would keep the
     // whole chord's light, and volume-aware blending, which merges by density, spread that over
     // the opaque particle behind it: outlines ten times brighter than the cloud, in stair steps.
-    Real single = s.x * outline;
+    Real single = particleSingleScattering(ray) * outline;
     Vec3 radiance = light.sun.rgb * ((single * phase + multiple) * direct + diffuse);
     // Ambient light scattered by the particle: an opaque non-absorbing particle in an isotropic
     // field of radiance L sends L back (heuristic scale in lut.y).

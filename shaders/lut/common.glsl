@@ -15,10 +15,17 @@ Real sampleMeanDensity(Vec4 unit, IVec4 n) {
   return mix(texture(odLut, l.uvw0).r, texture(odLut, l.uvw1).r, l.weight);
 }
 
-// (single scattering without phase, multiple scattering) at normalised (x, y, z) and level.
-Vec2 sampleScattering(Vec3 unit, Real level, IVec4 n) {
+// Single scattering without phase, and multiple scattering, at normalised (x, y, z) and level:
+// each from its own texture, so a caller that needs one fetches only that one.
+Real sampleSingleScattering(Vec3 unit, Real level, IVec4 n) {
   ScatLookup l = scatPackedLookup(unit, level, n);
-  Vec2 v = Vec2(mix(texture(scatLut, l.uvw0).r, texture(scatLut, l.uvw1).r, l.weight),
-                mix(texture(multipleScatLut, l.uvw0).r, texture(multipleScatLut, l.uvw1).r, l.weight));
-  return Vec2(v.x * l.thinScale, v.y * l.thinScale * l.thinScale);
+  return mix(texture(scatLut, l.uvw0).r, texture(scatLut, l.uvw1).r, l.weight) * l.thinScale;
+}
+Real sampleMultipleScattering(Vec3 unit, Real level, IVec4 n) {
+  ScatLookup l = scatPackedLookup(unit, level, n);
+  return mix(texture(multipleScatLut, l.uvw0).r, texture(multipleScatLut, l.uvw1).r, l.weight) * (l.thinScale * l.thinScale);
+}
+// Both: (single, multiple).
+Vec2 sampleScattering(Vec3 unit, Real level, IVec4 n) {
+  return Vec2(sampleSingleScattering(unit, level, n), sampleMultipleScattering(unit, level, n));
 }
