@@ -465,6 +465,7 @@ TEST_F(Cli, ReferenceRejectsBadArgumentsAndWritesAClearSkyBlack) {
       {"reference", "-o", "r", "--size", "10"},        // not WxH
       {"reference", "a.json", "b.json"},               // two scenes
       {"reference", "-o", "r", "--sample-seed", "-1"}, // seeds are 0 .. 2^31 - 1
+      {"reference", "-o", "r", "--billows", "--homogeneous"},  // billows need the density
   };
   for (const auto& args : cases) {
     const RunResult r = run(args);
@@ -493,17 +494,21 @@ TEST_F(Cli, ReferenceSampleSeedGivesAnotherEstimateOfTheSameClouds) {
   // A cloud overhead at 32 x 18, one sample per pixel: the seed must change the samples (the
   // bytes) and nothing else (the same seed, the same bytes).
   writeText("c.json", R"({"clouds":{"coverage":0.6},"camera":{"pitch_deg":60},"output":{"width":32,"height":18}})");
-  auto render = [&](const std::string& seed, const std::string& out) {
-    const RunResult r = run({"reference", "c.json", "-o", out, "--spp", "1", "--sample-seed", seed, "--quiet"});
+  auto render = [&](const std::string& seed, const std::string& out, bool billows = false) {
+    std::vector<std::string> args = {"reference", "c.json", "-o", out, "--spp", "1", "--sample-seed", seed, "--quiet"};
+    if (billows) args.push_back("--billows");
+    const RunResult r = run(args);
     EXPECT_EQ(r.exitCode, 0) << r.describe();
     image::Attributes attrs;
     const image::FloatImage img = readExrOrFail(path(out + ".exr"), &attrs);
     EXPECT_TRUE(contains(attrs["cumulus:reference"], "sample seed " + seed)) << attrs["cumulus:reference"];
+    EXPECT_EQ(contains(attrs["cumulus:reference"], "billowed outlines"), billows) << attrs["cumulus:reference"];
     return img.rgba;
   };
   const std::vector<float> a = render("1", "a"), again = render("1", "b"), other = render("2", "c");
   EXPECT_EQ(a, again);
   EXPECT_NE(a, other);
+  EXPECT_NE(a, render("1", "d", true)) << "--billows takes the outlines' shells out of the medium";
   double sum = 0.0;
   for (float v : a) sum += v;
   EXPECT_GT(sum, 0.0) << "the scene has no cloud in view: the test sees nothing";

@@ -10,6 +10,7 @@
 
 #include "clouds/field.hpp"
 #include "clouds/reference.hpp"
+#include "clouds/silhouette_lib.hpp"
 #include "lut/noise.hpp"
 #include "lut/particle.hpp"
 
@@ -53,6 +54,12 @@ double exitDistance(glm::dvec3 p, glm::dvec3 d, glm::dvec3 c, double r) {
   return std::max(-b + std::sqrt(std::max(b * b - cc, 0.0)), 0.0);
 }
 
+// The rim measure (1 - rho^2) a billow's edge lies at for outline noise n: the middle of the
+// narrowest transition at full detail (lib/silhouette.glsl, silhouetteCoverage).
+double billowRim(double n) {
+  return 0.5 * clouds::outline::SIL_SOFTNESS + (clouds::outline::SIL_DEPTH - clouds::outline::SIL_SOFTNESS) * (1.0 - n);
+}
+
 double sumOf(const std::vector<float>& v) {
   double s = 0.0;
   for (float x : v) s += x;
@@ -72,21 +79,33 @@ TEST(FieldReference, SingleScatteringOfOneParticleMatchesQuadrature) {
   const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.6, 0.3, -1.0));  // behind the particle, off to a side
   const clouds::FieldReferenceView v = view(12, 0.2);
   const lut::DensityVolume volume = lut::makeDensityVolume(lut::ParticleSettings{});
-  for (bool homogeneous : {true, false}) {
+  enum class Medium { Homogeneous, Density, Billowed };
+  double densitySum = 0.0;
+  for (Medium medium : {Medium::Homogeneous, Medium::Density, Medium::Billowed}) {
+    const bool homogeneous = medium == Medium::Homogeneous;
     // Optical depth ~2 through the middle either way.
     const double extinction = homogeneous ? 2.0 / (2.0 * radius * clouds::kMeanChordDensity) : 2.0 / (2.0 * radius * 0.5);
-    const auto p = sphere(radius, distance, extinction, -0.5, 0.7);
+    auto p = sphere(radius, distance, extinction, -0.5, 0.7);
+    const uint32_t seed = 4321u;
+    p.column.z = float(seed);
     clouds::FieldReferenceSettings s;
     s.samplesPerPixel = 1024;
     if (!homogeneous) s.density = &volume;
+    s.billows = medium == Medium::Billowed;
     const auto img = clouds::renderFieldReference({p}, toSun, v, s);
-    // The medium along a ray, as the reference defines it.
+    // The medium along a ray, as the reference defines it. The billowed solid: inside where
+    // 1 - |q|^2 exceeds the rim that the outline's noise at q's direction moves it to.
     const glm::dvec3 c(0.0, 0.0, -distance);
     const double cosR = std::cos(0.7), sinR = std::sin(0.7);
     auto sigmaAt = [&](glm::dvec3 x) {
       const glm::dvec3 q = (x - c) / radius;
       if (glm::dot(q, q) >= 1.0 || q.y < -0.5) return 0.0;
       if (homogeneous) return extinction * clouds::kMeanChordDensity;
+      if (medium == Medium::Billowed) {
+        const double noise = clouds::outline::silhouetteNoise(glm::normalize(q), seed);
+        const double rim = billowRim(noise);
+        if (1.0 - glm::dot(q, q) <= rim) return 0.0;
+      }
       return extinction * volume.sample(glm::dvec3(q.x * cosR + q.z * sinR, q.y, -q.x * sinR + q.z * cosR));
     };
     auto depth = [&](glm::dvec3 o, glm::dvec3 d, double length, int steps) {
@@ -118,8 +137,15 @@ TEST(FieldReference, SingleScatteringOfOneParticleMatchesQuadrature) {
           }
     const double got = sumOf(img.single);
     std::printf("%s: single scattering summed over the frame %.5f, quadrature %.5f (ratio %.4f); multiple %.5f\n",
-                homogeneous ? "homogeneous" : "particle density", got, expected, got / expected, sumOf(img.multiple));
+                homogeneous ? "homogeneous" : medium == Medium::Density ? "particle density" : "billowed particle density", got,
+                expected, got / expected, sumOf(img.multiple));
     EXPECT_NEAR(got / expected, 1.0, kSingleTolerance);
+    // The billows take the outer shell where the noise is low: visibly less light than the whole
+    // particle's (on average they take 30 % of the disc, the dimmest part of its light here).
+    if (medium == Medium::Density) densitySum = expected;
+    if (medium == Medium::Billowed) {
+      EXPECT_LT(expected, 0.95 * densitySum);
+    }
   }
 }
 

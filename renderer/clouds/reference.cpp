@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "clouds/field.hpp"
+#include "clouds/silhouette_lib.hpp"
 #include "common/parallel.hpp"
 
 namespace cumulus::clouds {
@@ -24,6 +25,8 @@ struct Ellipsoid {
   double sigma;                 // extinction per m: the homogeneous medium's, or the particle density's bound
   double cut;                   // flat base at this unit-sphere y
   double cosRotation, sinRotation;  // its turn about its vertical (the reference particle's density is looked up turned back)
+  uint32_t billowSeed;           // the outline's noise seed (CloudParticle column.z)
+  bool billows;                  // FieldReferenceSettings::billows
   glm::dvec3 lo, hi;            // bounding box
 };
 
@@ -53,7 +56,12 @@ bool chord(const Ellipsoid& e, glm::dvec3 o, glm::dvec3 d, double& t0, double& t
 double densityAt(const Ellipsoid& e, const lut::DensityVolume& volume, glm::dvec3 x) {
   const glm::dvec3 rel = x - e.centre;
   const glm::dvec3 q(glm::dot(rel, e.rowX), glm::dot(rel, e.rowY), glm::dot(rel, e.rowZ));
-  if (glm::dot(q, q) >= 1.0 || q.y < e.cut) return 0.0;
+  const double q2 = glm::dot(q, q);
+  if (q2 >= 1.0 || q.y < e.cut) return 0.0;
+  if (e.billows && q2 > 0.0) {
+    const double n = outline::silhouetteNoise(q / std::sqrt(q2), e.billowSeed);
+    if (1.0 - q2 <= outline::silhouetteTransitionStart(n, outline::SIL_SOFTNESS, 1.0) + 0.5 * outline::SIL_SOFTNESS) return 0.0;
+  }
   const glm::dvec3 turned(q.x * e.cosRotation + q.z * e.sinRotation, q.y, -q.x * e.sinRotation + q.z * e.cosRotation);
   return volume.sample(turned);
 }
@@ -71,7 +79,7 @@ struct Grid {
   glm::ivec3 cellOf(glm::dvec3 p) const { return glm::clamp(glm::ivec3(glm::floor((p - lo) / cell)), glm::ivec3(0), n - 1); }
 };
 
-Grid buildGrid(const std::vector<lut::gpu::CloudParticle>& particles, double cell_m, bool particleDensity) {
+Grid buildGrid(const std::vector<lut::gpu::CloudParticle>& particles, double cell_m, bool particleDensity, bool billows) {
   Grid g;
   g.cell = cell_m;
   g.lo = glm::dvec3(kInfinity);
@@ -90,6 +98,8 @@ Grid buildGrid(const std::vector<lut::gpu::CloudParticle>& particles, double cel
     e.cut = p.extra.y;
     e.cosRotation = std::cos(double(p.extra.x));
     e.sinRotation = std::sin(double(p.extra.x));
+    e.billowSeed = uint32_t(p.column.z);
+    e.billows = billows;
     // The ellipsoid's support along each world axis (its flat base only shrinks it).
     glm::dvec3 half;
     for (int c = 0; c < 3; ++c) half[c] = std::sqrt(glm::dot(glm::dvec3(ax[c], ay[c], az[c]) * r, glm::dvec3(ax[c], ay[c], az[c]) * r));
@@ -322,7 +332,7 @@ FieldReferenceImage renderFieldReference(const std::vector<lut::gpu::CloudPartic
   img.height = view.height;
   img.single.assign(size_t(view.width) * size_t(view.height), 0.0f);
   img.multiple.assign(img.single.size(), 0.0f);
-  const Grid grid = buildGrid(particles, s.cellSize_m, s.density != nullptr);
+  const Grid grid = buildGrid(particles, s.cellSize_m, s.density != nullptr, s.billows && s.density != nullptr);
   toSun = glm::normalize(toSun);
   std::atomic<uint64_t> paths{0}, truncated{0}, scatterings{0};
   std::atomic<int> rowsDone{0};

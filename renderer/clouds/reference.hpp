@@ -37,6 +37,13 @@ struct FieldReferenceSettings {
   // density, as the shading draws them), or null for homogeneous ellipsoids of extinction x
   // kMeanChordDensity (as the light-occlusion walk and the sun depth map take them).
   const lut::DensityVolume* density = nullptr;
+  // The particles' outlines broken into billows as the shading draws them
+  // (shaders/lib/silhouette.glsl), made solid: a point of a particle's unit sphere (q) is in
+  // the medium where 1 - |q|^2 exceeds the moved rim of the outline's noise at q's direction, at
+  // full detail and the narrowest transition's middle. The shading evaluates the noise where a
+  // view ray passes closest to the centre, so that a ray is in this solid about where the shading
+  // covers it. Needs the density (the homogeneous medium's chords are analytic).
+  bool billows = false;
 };
 
 // A pinhole camera at the origin (the particles are camera-relative): pixel (x, y) looks along

@@ -73,6 +73,8 @@ commands:
       --homogeneous            particles as homogeneous ellipsoids (extinction x the mean chord
                                density, as the sun depth map takes them) instead of the
                                reference particle's density
+      --billows                the particles' outlines broken into billows, as the shading
+                               draws them (solids: see README); not with --homogeneous
       --components             also BASE.single.exr and BASE.multiple.exr
   bench [SCENE...]             render named scenes (sky, clouds, sparse, overcast; default: sky
                                clouds) after a warm-up, print per-pass and whole-frame medians
@@ -107,7 +109,8 @@ const std::vector<std::string> kValueOptions = {"--output", "--format", "--repea
                                                "--radius-m", "--sigma-t-per-m", "--sun", "--camera", "--distance-m",
                                                "--vfov-deg", "--extent-m", "--size", "--phase", "--g-sun", "--g-gather", "--set",
                                                "--kind", "--frames", "--time-step", "--pass-timing", "--spp", "--sample-seed"};
-const std::vector<std::string> kFlagOptions = {"--timings", "--no-cache", "--validation", "--quiet", "--help", "--components", "--homogeneous"};
+const std::vector<std::string> kFlagOptions = {"--timings",    "--no-cache",    "--validation", "--quiet",
+                                               "--help",       "--components",  "--homogeneous", "--billows"};
 
 Result<Options> parseOptions(const std::vector<std::string>& args, size_t first) {
   Options o;
@@ -788,6 +791,9 @@ int cmdReference(const Options& o) {
   settings.samplesPerPixel = spp;
   settings.seed = uint64_t(sampleSeed);
   const bool homogeneous = o.has("--homogeneous");
+  if (homogeneous && o.has("--billows"))
+    return usageError("--billows needs the reference particle's density: not with --homogeneous");
+  settings.billows = o.has("--billows");
   const lut::DensityVolume volume = homogeneous ? lut::DensityVolume{} : lut::makeDensityVolume(lut::CloudLutSettings{}.particle);
   if (!homogeneous) settings.density = &volume;
   const bool progress = !o.has("--quiet") && isatty(STDERR_FILENO);
@@ -816,7 +822,8 @@ int cmdReference(const Options& o) {
     return im;
   };
   std::ostringstream desc;
-  desc << (homogeneous ? "homogeneous ellipsoids" : "reference particle density") << "; " << spp
+  desc << (homogeneous ? "homogeneous ellipsoids" : "reference particle density") << (settings.billows ? ", billowed outlines" : "")
+       << "; " << spp
        << " samples per pixel (sample seed " << sampleSeed << "); sun only, in a vacuum; phase Henyey-Greenstein g " << settings.gSun << " (first scattering of sunlight), "
        << settings.gGather << " (later)";
   const image::Attributes attrs = {{"cumulus:renderer", kRendererName}, {"cumulus:reference", desc.str()}};
