@@ -3,8 +3,10 @@
 // independent Monte Carlo path tracer), and their cache.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <fstream>
 #include <unistd.h>
 
@@ -138,6 +140,54 @@ TEST(OpticalDepth, SamplesAreConvergedOnTheReferenceParticle) {
   constexpr double kSampleTolerance = 5e-3;
   EXPECT_LT(worst, kSampleTolerance);
   std::printf("optical depth: %d vs %d samples differ by at most %.2g\n", OD_SAMPLES, 8 * OD_SAMPLES, worst);
+}
+
+// The table at its reference size (shared/cloud_lut_constants.h), interpolated as the GPU reads
+// it, against the chord's mean density marched directly (512 samples, double precision) for
+// random rays through the default particle: the table's resolution error, in the density's 0..1
+// range and relative to the chord's own mean where that is over 0.05. Measured (17 December
+// 2026; RMS, 99th percentile and maximum of the absolute error, RMS relative): 32 x 64 x 32 x 64:
+// 0.0006, 0.0024, 0.0043, 0.52 %; 24 x 48 x 24 x 48: 0.0010, 0.0039, 0.0069, 0.84 %; 16 x 32 x
+// 16 x 32: 0.0019, 0.0069, 0.0154, 1.63 %. The tolerances leave ~25 % above the reference
+// size's figures: a coarser table, or an interpolation that misses its texels, exceeds them.
+TEST(OpticalDepth, TheReferenceSizeInterpolatesTheChordsMeanDensity) {
+  constexpr double kRmsTolerance = 0.0008, kP99Tolerance = 0.003, kRelativeRmsTolerance = 0.0065;
+  const DensityVolume v = makeDensityVolume(ParticleSettings{});
+  const glm::ivec4 size{OD_START_ZENITH, OD_START_AZIMUTH, OD_DIR_ZENITH, OD_DIR_AZIMUTH};
+  const OpticalDepthLut lut = computeOpticalDepth(v, size, OD_SAMPLES);
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> g;
+  std::vector<double> errors;
+  double sumSq = 0.0, sumRelSq = 0.0;
+  int relCount = 0;
+  const int rays = 4000;
+  for (int i = 0; i < rays; ++i) {
+    const glm::dvec3 start = glm::normalize(glm::dvec3(g(rng), g(rng), g(rng)));
+    glm::dvec3 dir = glm::normalize(glm::dvec3(g(rng), g(rng), g(rng)));
+    if (glm::dot(dir, start) > 0.0) dir = -dir;  // into the sphere
+    const double chord = -2.0 * glm::dot(start, dir);
+    if (chord < 1e-3) continue;
+    constexpr int kSteps = 512;
+    double direct = 0.0;
+    for (int k = 0; k < kSteps; ++k) direct += v.sample(start + dir * ((k + 0.5) * chord / kSteps));
+    direct /= kSteps;
+    const double table = lut.interpolate(ref::odUnitFromAngles(ref::odAnglesFromRay(start, dir))).x;
+    const double e = table - direct;
+    errors.push_back(std::abs(e));
+    sumSq += e * e;
+    if (direct > 0.05) {
+      sumRelSq += (e / direct) * (e / direct);
+      ++relCount;
+    }
+  }
+  std::sort(errors.begin(), errors.end());
+  const double rms = std::sqrt(sumSq / double(errors.size())), p99 = errors[errors.size() * 99 / 100];
+  const double relRms = std::sqrt(sumRelSq / std::max(relCount, 1));
+  std::printf("optical depth %d x %d x %d x %d: mean density error RMS %.4f, 99th percentile %.4f, max %.4f; relative RMS %.2f %%\n",
+              size.x, size.y, size.z, size.w, rms, p99, errors.back(), 100.0 * relRms);
+  EXPECT_LT(rms, kRmsTolerance);
+  EXPECT_LT(p99, kP99Tolerance);
+  EXPECT_LT(relRms, kRelativeRmsTolerance);
 }
 
 TEST(OpticalDepth, InterpolationHitsTexelsAndWrapsPeriodicAxes) {
