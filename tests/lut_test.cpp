@@ -148,10 +148,11 @@ TEST(OpticalDepth, SamplesAreConvergedOnTheReferenceParticle) {
 // range and relative to the chord's own mean where that is over 0.05. Measured (17 December
 // 2026; RMS, 99th percentile and maximum of the absolute error, RMS relative): 32 x 64 x 32 x 64:
 // 0.0006, 0.0024, 0.0043, 0.52 %; 24 x 48 x 24 x 48: 0.0010, 0.0039, 0.0069, 0.84 %; 16 x 32 x
-// 16 x 32: 0.0019, 0.0069, 0.0154, 1.63 %. The tolerances leave ~25 % above the reference
-// size's figures: a coarser table, or an interpolation that misses its texels, exceeds them.
+// 16 x 32: 0.0019, 0.0069, 0.0154, 1.63 % (the reference size now). The tolerances leave ~25 %
+// above the reference size's figures: a coarser table, or an interpolation that misses its
+// texels, exceeds them.
 TEST(OpticalDepth, TheReferenceSizeInterpolatesTheChordsMeanDensity) {
-  constexpr double kRmsTolerance = 0.0008, kP99Tolerance = 0.003, kRelativeRmsTolerance = 0.0065;
+  constexpr double kRmsTolerance = 0.0024, kP99Tolerance = 0.0087, kRelativeRmsTolerance = 0.0205;
   const DensityVolume v = makeDensityVolume(ParticleSettings{});
   const glm::ivec4 size{OD_START_ZENITH, OD_START_AZIMUTH, OD_DIR_ZENITH, OD_DIR_AZIMUTH};
   const OpticalDepthLut lut = computeOpticalDepth(v, size, OD_SAMPLES);

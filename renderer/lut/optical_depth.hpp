@@ -20,8 +20,9 @@ struct OpticalDepthLut {
   // centres, b and d periodic): the CPU counterpart of the GPU's packed lookup.
   glm::dvec2 interpolate(glm::dvec4 unit) const;
   // The mean densities as half floats (R16_SFLOAT) in the packed 3D layout of odPackedTexel(): what
-  // the GPU samples. The shading reads only the mean density; one channel halves the texture (8 -> 4 MB
-  // at reference size), which on lavapipe saves cache misses (particle pass ~15 % faster).
+  // the GPU samples. The shading reads only the mean density; one channel halved the texture (16.8 -> 8.4 MB
+  // at the former 32 x 64 x 32 x 64), which on lavapipe saved cache misses (particle pass ~15 %
+  // faster); at 16 x 32 x 16 x 32 it is 512 KB.
   std::vector<uint16_t> packedMeanDensityHalf() const;
 };
 

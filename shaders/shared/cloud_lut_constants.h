@@ -3,14 +3,19 @@
 #define CUMULUS_SHARED_CLOUD_LUT_CONSTANTS_H
 
 // Optical-depth LUT (4D): start point zenith x start azimuth x direction zenith x direction azimuth.
-#define OD_START_ZENITH 32
-#define OD_START_AZIMUTH 64
-#define OD_DIR_ZENITH 32
-#define OD_DIR_AZIMUTH 64
+// Half the resolution per axis that it had (32 x 64 x 32 x 64): the chord's mean density is off
+// by 0.0019 RMS (1.6 % relative; OpticalDepth.TheReferenceSizeInterpolatesTheChordsMeanDensity)
+// instead of 0.0006, the default image by a relative RMSE of 0.65 %, the light against the Monte
+// Carlo reference not measurably (README, "Reference-particle LUTs"), and the particle pass is
+// ~13 % faster on lavapipe: its 512 KB texture stays in the caches the 8.4 MB one missed.
+#define OD_START_ZENITH 16
+#define OD_START_AZIMUTH 32
+#define OD_DIR_ZENITH 16
+#define OD_DIR_AZIMUTH 32
 #define OD_SAMPLES 64             // density samples along each chord
 #define OD_DENSE_THRESHOLD 0.05   // "dense": density above this (of the particle's 0..1 range)
 // The 3D texture holds the d axis as blocks of (a, c) slices, OD_BLOCKS_X of them side by side
-// along x and the rest stacked along z: 256 x 64 x 256 at reference size, within the 256
+// along x and the rest stacked along z: 128 x 32 x 64 at reference size, within the 256
 // texels per 3D dimension that every Vulkan device supports.
 #define OD_BLOCKS_X 8
 
