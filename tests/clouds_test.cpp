@@ -504,42 +504,6 @@ TEST(Silhouette, AnOutlineHasBillowsAndKeepsItsInterior) {
   EXPECT_EQ(outline::silhouetteDetail(0.5), 0.0);
 }
 
-// A billow's edge is thin as a whole particle's outline is: the thinned rim measure is 0 where the
-// transition begins, rises monotonically, and joins the ray's own measure at SIL_DEPTH with its
-// slope; the kept chord is the chord of a ray at that measure.
-TEST(Silhouette, ABillowsEdgeIsAsThinAsAnOutline) {
-  const double depth = outline::SIL_DEPTH;
-  for (double start : {0.0, 0.1, 0.28, depth - outline::SIL_SOFTNESS}) {
-    EXPECT_EQ(outline::silhouetteBillowRim(start, start), 0.0);
-    EXPECT_EQ(outline::silhouetteBillowRim(0.5 * start, start), 0.0);
-    for (double e : {depth, 0.7, 1.0}) EXPECT_NEAR(outline::silhouetteBillowRim(e, start), e, 1e-15);
-    double last = 0.0;
-    for (int k = 0; k <= 1000; ++k) {
-      const double e = k / 1000.0, g = outline::silhouetteBillowRim(e, start);
-      EXPECT_GE(g, last);
-      EXPECT_LE(g, e + 1e-15);
-      last = g;
-    }
-    // The slope just inside SIL_DEPTH is 1, as beyond it (a one-sided difference of a quadratic:
-    // off by the step times its curvature, 2 start / (SIL_DEPTH - start)^2).
-    const double h = 1e-6;
-    const double slope = (outline::silhouetteBillowRim(depth, start) - outline::silhouetteBillowRim(depth - h, start)) / h;
-    EXPECT_NEAR(slope, 1.0, 2.0 * start / ((depth - start) * (depth - start)) * h + 1e-6) << start;
-  }
-  // Where the sphere sets the measure (e = 1 - rho^2), the kept chord 2 sqrt(e) share is the chord
-  // 2 sqrt(eThin) of a ray at the thinned measure; where the base does (e = 2 chordLeft), the kept
-  // share of the chord left is eThin / 2.
-  for (double rho2 : {0.45, 0.6, 0.8, 0.95})
-    for (double eThin : {0.0, 0.01, 0.2}) {
-      const double e = 1.0 - rho2, thin = std::min(eThin, e);
-      EXPECT_NEAR(2.0 * std::sqrt(e) * outline::silhouetteChordShare(rho2, 1.0, thin), 2.0 * std::sqrt(thin), 1e-12);
-      const double chordLeft = 0.2 * e, baseThin = 0.2 * thin;  // the base's rim: measure 2 chordLeft = 0.4 e
-      EXPECT_NEAR(chordLeft * outline::silhouetteChordShare(rho2, chordLeft, baseThin), 0.5 * baseThin, 1e-12);
-    }
-  EXPECT_EQ(outline::silhouetteChordShare(0.3, 1.0, 0.7), 1.0);  // the interior keeps its chord
-  EXPECT_EQ(outline::silhouetteChordShare(1.0, 1.0, 0.0), 0.0);  // the geometric rim has none
-}
-
 // The rim measure of a cut particle: the sphere's own where the base leaves the chord whole, the
 // base's rim where it shortens the chord to nothing, and the middle untouched from above.
 TEST(Silhouette, TheFlatBasesRimIsAnOutlineToo) {

@@ -78,20 +78,6 @@ CUMULUS_FN Real silhouetteCoverage(Real e, Real n, Real softness, Real detail) {
   return smoothstep(start, start + softness, e);
 }
 
-// A billow's own rim: the rim measure the eroded outline gives a ray at rim measure e, its
-// transition starting at e = start (silhouetteTransitionStart): 0 there, e itself from SIL_DEPTH
-// inwards (where no billow reaches), e - start (1 - x)^2 between (x the way from start to
-// SIL_DEPTH), which rises monotonically and joins e with its slope (C1: no ring where it ends).
-// The shading thins the ray's chord to what a ray at that measure would cut (silhouetteChordShare)
-// and reads the LUTs there: without it a billow's edge was the particle's opaque inside, cut
-// off, and a back-lit cloud lost the thin, bright rims that make its silver lining (the
-// brightest quarter of its pixels 0.49 of the Monte Carlo reference's, against 0.79 with the
-// billows off; README, "Checking the light").
-CUMULUS_FN Real silhouetteBillowRim(Real e, Real start) {
-  Real x = clamp((e - start) / max(SIL_DEPTH - start, 1e-6), 0.0, 1.0);
-  return max(e - start * (1.0 - x) * (1.0 - x), 0.0);
-}
-
 // How near the outline of a particle's cut solid a ray passes, as e in [0, 1] (0 on it): for the
 // sphere, e = 1 - rho^2 of the ray's closest approach rho (in radii). Where the flat base cuts
 // the chord to under half of the sphere's (`chordLeft`, the share left), as at the base's far
@@ -99,17 +85,6 @@ CUMULUS_FN Real silhouetteBillowRim(Real e, Real start) {
 // is at most twice the share left, so the base's rim billows too and is not a smooth, aliased
 // arc. A chord through the middle keeps over half (0.7 from straight above a base at -0.4).
 CUMULUS_FN Real silhouetteRim(Real rho2, Real chordLeft) { return clamp(min(1.0 - rho2, 2.0 * chordLeft), 0.0, 1.0); }
-
-// The share of its chord that a ray (closest approach rho2, share of the sphere's chord left by
-// the base chordLeft, as silhouetteRim) keeps when its rim measure becomes eThin (<= its own):
-// where the sphere's rim sets the measure the chord goes as the square root of 1 - rho^2,
-// where the base's rim does, as the share left itself.
-CUMULUS_FN Real silhouetteChordShare(Real rho2, Real chordLeft, Real eThin) {
-  Real e = silhouetteRim(rho2, chordLeft);
-  if (e <= 0.0) return 0.0;
-  Real r = clamp(eThin / e, 0.0, 1.0);
-  return 1.0 - rho2 <= 2.0 * chordLeft ? sqrt(r) : r;
-}
 
 // The ray origin + t dir against the unit sphere cut flat at y = cut (origin and dir in its
 // unit-sphere frame; dir need not be unit, t is in its units): the closest approach and the
