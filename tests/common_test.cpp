@@ -20,7 +20,12 @@
 #include "common/blob_cache.hpp"
 #include "common/files.hpp"
 #include "common/hash.hpp"
+#include "common/memory.hpp"
 #include "common/result.hpp"
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 namespace fs = std::filesystem;
 using namespace cumulus;
@@ -619,3 +624,18 @@ TEST_F(ResolveDir, WithoutAnyVariableFallsBackToTheWorkingDirectory) {
 }
 
 }  // namespace
+
+// ---- process-wide allocation settings (common/memory.hpp)
+
+// A frame-sized block (1280 x 720 RGBA float, 14.7 MB) comes from the heap once the setting is
+// made: glibc's default (a 128 KB threshold, raised only by frees) maps it afresh.
+TEST(Memory, AFrameSizedBlockComesFromTheHeap) {
+#if !defined(__GLIBC__)
+  GTEST_SKIP() << "the setting is glibc's";
+#else
+  ASSERT_TRUE(keepLargeAllocationsInTheHeap());
+  const size_t mappedBefore = mallinfo2().hblkhd;
+  std::vector<float> frame(size_t(1280) * 720 * 4, 1.0f);
+  EXPECT_EQ(mallinfo2().hblkhd, mappedBefore) << "the block was mapped (" << frame.size() * sizeof(float) << " bytes)";
+#endif
+}

@@ -8,11 +8,13 @@
 #include <thread>
 
 #include "common/log.hpp"
+#include "common/memory.hpp"
 #include "core/version.hpp"
 #include "service/server/server.hpp"
 
 int main(int argc, char** argv) {
   using namespace cumulus;
+  keepLargeAllocationsInTheHeap();  // a speed setting only: the service works the same without it
   auto config = service::parseServerConfig(std::vector<std::string>(argv + 1, argv + argc), [](const char* name) {
     return std::getenv(name);
   });
