@@ -141,7 +141,7 @@ TEST(FieldReference, SingleScatteringOfOneParticleMatchesQuadrature) {
                 expected, got / expected, sumOf(img.multiple));
     EXPECT_NEAR(got / expected, 1.0, kSingleTolerance);
     // The billows take the outer shell where the noise is low: visibly less light than the whole
-    // particle's (on average they take 30 % of the disc, the dimmest part of its light here).
+    // particle's (in projection they take ~21 % of the disc, its dimmest part here: -7.5 %).
     if (medium == Medium::Density) densitySum = expected;
     if (medium == Medium::Billowed) {
       EXPECT_LT(expected, 0.95 * densitySum);
