@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "clouds/diffusion_lib.hpp"
 #include "common/base64.hpp"
@@ -477,10 +478,16 @@ double exitFactor(const lut::gpu::CloudParticle& p, glm::dvec3 toSun, double oth
 }
 
 void computeLightOcclusion(std::vector<lut::gpu::CloudParticle>& particles, glm::dvec3 toSun, double tileSize_m) {
-  const ColumnDepths sun = columnDepths(particles, toSun, tileSize_m);
   // Skylight comes from above and the lit ground from below: the columns along the vertical at
   // the camera (within the cut-off the layer's curvature turns it by under half a degree).
-  const ColumnDepths vertical = columnDepths(particles, glm::dvec3(0.0, 1.0, 0.0), tileSize_m);
+  // Computed beside the sun's, on a thread of its own: each walk spreads over the cores, but
+  // its lists are built and sorted on one, and two side by side fill those gaps (cpu.occlusion
+  // 13.7-14.6 -> 10.3-11.4 ms, same bytes; on one core the phase took 18.8 ms, on two 15.1). The
+  // sun depth maps, tried the same way, got slower (14.1 -> 15.3 ms).
+  ColumnDepths vertical;
+  std::thread verticalThread([&] { vertical = columnDepths(particles, glm::dvec3(0.0, 1.0, 0.0), tileSize_m); });
+  const ColumnDepths sun = columnDepths(particles, toSun, tileSize_m);
+  verticalThread.join();
   for (size_t i = 0; i < particles.size(); ++i) {
     particles[i].extra.z = float(sun.toward[i]);
     particles[i].extra.w = float(sun.away[i]);
